@@ -1,0 +1,36 @@
+# Two commands set everything up on a fresh machine: `make train` and `make test`.
+PY ?= python3
+VENV ?= .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+
+.PHONY: install train test lint bench clean
+
+$(STAMP): pyproject.toml
+	test -x $(BIN)/python || $(PY) -m venv $(VENV)
+	$(BIN)/pip install -q --upgrade pip
+	# torch 2.13.0 is the CPU wheel; pinning it first keeps pip from pulling a CUDA build.
+	$(BIN)/pip install -q "torch==2.13.0"
+	$(BIN)/pip install -q -e ".[dev]"
+	touch $(STAMP)
+
+install: $(STAMP)
+
+train: $(STAMP)
+	$(BIN)/python recipes/ppo_urma.py $(ARGS)
+
+test: $(STAMP)
+	$(BIN)/ruff check embodyrl recipes tests benchmarks
+	$(BIN)/ruff format --check embodyrl recipes tests benchmarks
+	$(BIN)/python -m pytest tests
+
+lint: $(STAMP)
+	$(BIN)/ruff check --fix embodyrl recipes tests benchmarks
+	$(BIN)/ruff format embodyrl recipes tests benchmarks
+
+bench: $(STAMP)
+	$(BIN)/python benchmarks/env_throughput.py
+	$(BIN)/python benchmarks/ppo_throughput.py
+
+clean:
+	rm -rf $(VENV) outputs runs .pytest_cache
