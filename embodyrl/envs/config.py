@@ -1,0 +1,79 @@
+"""Configuration of the Go2 velocity-tracking task (plain dataclasses, Hydra-friendly)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from embodyrl.robots.go2 import constants as go2
+
+
+@dataclass
+class CommandConfig:
+    """Velocity commands: uniform ranges, resampled at random times, sometimes zero."""
+
+    vx: tuple[float, float] = (-1.0, 1.0)
+    vy: tuple[float, float] = (-0.5, 0.5)
+    yaw_rate: tuple[float, float] = (-1.0, 1.0)
+    resample_prob: float = 0.002  # per env per control step (mean interval 10 s)
+    zero_prob: float = 0.05  # probability that a sampled command is all zero
+    deadband: float = 0.02  # components smaller than this are set to zero
+
+
+@dataclass
+class RewardConfig:
+    """Reward term scales (each multiplied by the control dt) and term parameters.
+
+    The first ten scales are the paper's Table "Reward terms"; the regularisers after them
+    are small extras from the works it builds on. A scale of 0 switches a term off.
+    """
+
+    scales: dict[str, float] = field(
+        default_factory=lambda: {
+            "tracking_xy": 2.0,
+            "tracking_yaw": 1.0,
+            "pitch_roll": -5.0,
+            "base_height": -30.0,
+            "base_z_velocity": -2.0,
+            "air_time": 0.2,
+            "stand_still": -5.0,
+            "joint_limit": -200.0,
+            "joint_torque_limit": -200.0,
+            "joint_velocity_limit": -10.0,
+            "action_rate": -0.01,
+            "torques": -2e-4,
+            "roll_pitch_rate": -0.05,
+        }
+    )
+    tracking_sigma: float = 0.25
+    base_height_target: float = 0.28
+    air_time_target: float = 0.5
+    soft_limit_fraction: float = 0.9
+    clip_at_zero: bool = True  # clip the total reward at >= 0, as the URMA works do
+
+
+@dataclass
+class ObservationScales:
+    """Multipliers that bring each observation to O(1)."""
+
+    joint_pos: float = 1.0
+    joint_vel: float = 0.05
+    ang_vel: float = 0.25
+    lin_vel: float = 2.0
+    command: tuple[float, float, float] = (2.0, 2.0, 0.25)
+
+
+@dataclass
+class Go2EnvConfig:
+    """Everything that defines the task apart from the embodiment."""
+
+    episode_length: int = 1000  # control steps (20 s at 50 Hz)
+    n_substeps: int = go2.N_SUBSTEPS
+    action_scale: float = go2.ACTION_SCALE
+    action_clip: float = 4.0  # actions are clipped to +-action_clip before scaling
+    floor_friction: float = 1.0
+    fall_tilt_cos: float = 0.5  # fall when the trunk's up axis is tilted past 60 degrees
+    fall_height: float = 0.12  # ... or the trunk sinks below this height (m)
+    init_height_clearance: float = 0.01  # feet start this far above the floor (m)
+    commands: CommandConfig = field(default_factory=CommandConfig)
+    rewards: RewardConfig = field(default_factory=RewardConfig)
+    obs_scales: ObservationScales = field(default_factory=ObservationScales)

@@ -1,0 +1,1 @@
+"""Evaluation utilities: rollouts, metrics and plots (``embodyrl.eval.plots``)."""

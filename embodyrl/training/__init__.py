@@ -1,0 +1,1 @@
+"""Training utilities: checkpoints (``embodyrl.training.checkpoint``) and training loops."""
