@@ -8,6 +8,7 @@ description the URMA policy conditions on (keys in ``docs/interfaces.md``).
 from __future__ import annotations
 
 import dataclasses
+import numbers
 from collections.abc import Iterable
 
 import mujoco
@@ -65,8 +66,9 @@ class Go2Env(EnvBase):
         nthread: int | None = None,
         device: str | torch.device = "cpu",
     ) -> None:
-        if num_envs < 1:
-            raise ValueError(f"num_envs must be >= 1, got {num_envs}")
+        if isinstance(num_envs, bool) or not isinstance(num_envs, numbers.Integral) or num_envs < 1:
+            raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
+        num_envs = int(num_envs)
         super().__init__(device=device, batch_size=torch.Size([num_envs]))
         self.cfg = cfg = cfg or Go2EnvConfig()
         check_reward_config(cfg.rewards)
@@ -154,11 +156,13 @@ class Go2Env(EnvBase):
         if unknown:
             raise ValueError(f"unknown embodiment fields {unknown}; known: {_EMBODIMENT_FIELDS}")
         ids = self._ids(env_ids)
-        for name, value in values.items():
-            current = getattr(self.body, name)
-            new = torch.as_tensor(value, dtype=torch.float32).expand_as(current[ids]).clone()
-            _validate_field(name, new)
-            current[ids] = new
+        new: dict[str, torch.Tensor] = {}
+        for name, value in values.items():  # validate everything before changing anything
+            target = getattr(self.body, name)[ids]
+            new[name] = torch.as_tensor(value, dtype=torch.float32).expand_as(target).clone()
+            _validate_field(name, new[name])
+        for name, value in new.items():
+            getattr(self.body, name)[ids] = value
         self._write_embodiment(ids, values)
 
     def _write_embodiment(self, ids: torch.Tensor, names: Iterable[str]) -> None:
@@ -307,7 +311,7 @@ class Go2Env(EnvBase):
         self, kin: dict[str, torch.Tensor], blowup: torch.Tensor, terms: dict[str, torch.Tensor]
     ) -> TensorDict:
         s = self.cfg.obs_scales
-        joint_desc, body_desc = self.description()
+        joint_desc, body_desc = (d.clone() for d in self.description())  # callers may edit obs
         joint_state = torch.stack(
             [
                 (kin["q"] - self.body.nominal) * s.joint_pos,

@@ -44,6 +44,8 @@ class MujocoCpuBackend(SimBackend):
         floor_geom: name of the floor geom whose friction is set.
         nthread: worker threads (defaults to the CPU count).
         max_joint_speed: a joint faster than this (rad/s) counts as a blow-up.
+        max_base_speed: a free-base velocity component (linear m/s or angular rad/s) above
+            this counts as a blow-up too.
     """
 
     def __init__(
@@ -56,6 +58,7 @@ class MujocoCpuBackend(SimBackend):
         floor_geom: str = "floor",
         nthread: int | None = None,
         max_joint_speed: float = 200.0,
+        max_base_speed: float = 100.0,
     ) -> None:
         if num_envs < 1:
             raise ValueError(f"num_envs must be >= 1, got {num_envs}")
@@ -66,6 +69,7 @@ class MujocoCpuBackend(SimBackend):
         self.device = torch.device("cpu")
         self.nq, self.nv, self.nu = model.nq, model.nv, model.nu
         self.max_joint_speed = max_joint_speed
+        self.max_base_speed = max_base_speed
         self._trunk = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, trunk_body)
         self._floor = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, floor_geom)
         if self._trunk < 0 or self._floor < 0:
@@ -123,7 +127,9 @@ class MujocoCpuBackend(SimBackend):
         bad = ~np.isfinite(final).all(axis=1)
         # MuJoCo resets a diverging MjData to qpos0 (time 0) with a warning: catch that too.
         bad |= np.abs(final[:, 0] - expected_time) > 0.5 * self._dt
-        bad |= np.abs(np.nan_to_num(qvel[:, 6:], nan=np.inf)).max(axis=1) > self.max_joint_speed
+        speed = np.abs(np.nan_to_num(qvel, nan=np.inf))
+        bad |= speed[:, 6:].max(axis=1) > self.max_joint_speed
+        bad |= speed[:, :6].max(axis=1) > self.max_base_speed
         self._unstable = torch.from_numpy(bad)
         self._state[:] = final
 

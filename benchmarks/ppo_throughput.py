@@ -1,0 +1,93 @@
+"""PPO throughput: env-only frames/s, end-to-end PPO frames/s (collect + learn), their ratio,
+and the learner step time with and without bfloat16 autocast, all measured in one run.
+
+    python benchmarks/ppo_throughput.py [--iterations 3] [overrides ...]
+
+Overrides use the recipe's Hydra syntax (e.g. ``num_envs=512 ppo.epochs=3``), so the numbers
+describe exactly the configuration the recipe trains with. Target: ratio >= 0.5.
+"""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+import time
+
+import torch
+from hydra import compose, initialize_config_dir
+
+from embodyrl.training.ppo import PPOTrainer
+
+CONFIG_DIR = __file__.rsplit("/benchmarks/", 1)[0] + "/configs"
+
+
+def env_only_fps(trainer: PPOTrainer, steps: int) -> float:
+    """Random actions through the same transformed env, no policy, no learning."""
+    env = trainer.env
+    env.rollout(2, break_when_any_done=False)
+    start = time.perf_counter()
+    env.rollout(steps, break_when_any_done=False)
+    return steps * trainer.cfg.num_envs / (time.perf_counter() - start)
+
+
+def ppo_fps(trainer: PPOTrainer, iterations: int) -> tuple[float, float, float]:
+    """(end-to-end frames/s, collect frames/s, learner seconds per iteration)."""
+    collector = trainer._collector()
+    collect_s = learn_s = frames = 0.0
+    t0 = time.perf_counter()
+    for i, data in enumerate(collector):
+        t1 = time.perf_counter()
+        trainer._learn(data)
+        t2 = time.perf_counter()
+        if i > 0:  # the first iteration warms up allocations and the thread pool
+            collect_s += t1 - t0
+            learn_s += t2 - t1
+            frames += data.numel()
+        if i == iterations:
+            break
+        t0 = time.perf_counter()
+    collector.shutdown()
+    return frames / (collect_s + learn_s), frames / collect_s, learn_s / iterations
+
+
+def learner_step_s(trainer: PPOTrainer, data, bf16: bool, repeats: int = 3) -> float:
+    """Seconds for one PPO update over one batch (all epochs and minibatches)."""
+    trainer.bf16_learn = bf16
+    trainer._learn(data)
+    best = float("inf")
+    for _ in range(repeats):
+        start = time.perf_counter()
+        trainer._learn(data)
+        best = min(best, time.perf_counter() - start)
+    return best
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--iterations", type=int, default=3)
+    parser.add_argument("overrides", nargs="*")
+    args = parser.parse_args()
+    overrides = ["logging.wandb_mode=disabled", "eval.every=0", *args.overrides]
+    with initialize_config_dir(CONFIG_DIR, version_base="1.3"):
+        cfg = compose("ppo_urma", overrides=overrides)
+    with tempfile.TemporaryDirectory() as run_dir:
+        trainer = PPOTrainer(cfg, run_dir)
+        env_fps = env_only_fps(trainer, cfg.steps_per_env * 2)
+        e2e_fps, collect_fps, learn_s = ppo_fps(trainer, args.iterations)
+        batch = trainer.env.rollout(cfg.steps_per_env, trainer.actor, break_when_any_done=False)
+        fp32_s = learner_step_s(trainer, batch, bf16=False)
+        bf16_s = learner_step_s(trainer, batch, bf16=True)
+        trainer.logger.close()
+    frames = cfg.num_envs * cfg.steps_per_env
+    print(f"config: num_envs={cfg.num_envs} steps_per_env={cfg.steps_per_env} "
+          f"epochs={cfg.ppo.epochs} minibatches={cfg.ppo.minibatches} threads={torch.get_num_threads()}")
+    print(f"env-only frames/s        {env_fps:10.0f}")
+    print(f"collect frames/s         {collect_fps:10.0f}")
+    print(f"PPO end-to-end frames/s  {e2e_fps:10.0f}")
+    print(f"ratio (PPO / env-only)   {e2e_fps / env_fps:10.2f}")
+    print(f"learner step ({frames} frames): float32 {fp32_s:.2f} s, bf16 autocast {bf16_s:.2f} s, "
+          f"bf16 speed-up {fp32_s / bf16_s:.2f}x")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,61 @@
+# PPO for URMA on the Go2. Override anything on the command line, e.g.
+#   python recipes/ppo_urma.py preset=nominal num_envs=2048 ppo.lr=5e-4
+#   python recipes/ppo_urma.py resume=runs/ppo_urma/<run>/checkpoints/latest.pt
+defaults:
+  - _self_
+  - preset: null            # smoke | nominal | embodiment
+
+seed: 0
+run_name: ppo_urma
+num_envs: 512
+steps_per_env: 24           # frames per iteration = num_envs * steps_per_env
+total_frames: 30_000_000
+max_minutes: null           # stop (and checkpoint) after this much wall-clock
+threads: null               # torch threads (default: all cores)
+resume: null                # path to a checkpoint to continue from
+
+env: {}                     # overrides of embodyrl.envs.Go2EnvConfig
+randomization: null         # kwargs of embodyrl.embodiment.EmbodimentRandomization (null: nominal Go2)
+model:                      # overrides of embodyrl.modules.URMAConfig; sized for a 2-core CPU
+  latent_dim: 32            # (the reference sizes, URMAConfig's defaults, learn ~4x slower)
+  mask_dim: 32
+  core_sizes: [256, 128, 64]
+  decoder_hidden: 64
+  critic_sizes: [256, 128, 64]
+
+ppo:
+  epochs: 4
+  minibatches: 4
+  lr: 1.0e-3
+  lr_schedule: adaptive     # adaptive | linear | constant
+  target_kl: 0.01
+  min_lr: 1.0e-5
+  max_lr: 1.0e-2
+  clip_epsilon: 0.2
+  clip_value: 0.2
+  entropy_coeff: 0.002
+  critic_coeff: 1.0
+  gamma: 0.99
+  lmbda: 0.95
+  max_grad_norm: 1.0
+  bf16_learn: auto          # bfloat16 autocast in the PPO update: auto = only on CPUs with AMX /
+  bf16_collect: auto        # AVX512-BF16 (elsewhere bf16 is slower); see benchmarks/ppo_throughput.py
+
+eval:
+  every: 25                 # iterations between deterministic evaluations (0: never)
+  num_envs: 64
+  steps: 1000
+
+checkpoint:
+  every: 10
+  keep_last: 3
+
+logging:
+  project: embodyrl
+  wandb_mode: offline       # offline | online | disabled
+
+hydra:
+  run:
+    dir: runs/${run_name}/${now:%Y-%m-%d_%H-%M-%S}
+  job:
+    chdir: false

@@ -1,0 +1,4 @@
+# @package _global_
+# The paper's full embodiment randomisation with the performance curriculum.
+run_name: ppo_urma_embodiment
+total_frames: 100_000_000

@@ -1,0 +1,46 @@
+"""Build (nested) dataclass configs from plain mappings such as Hydra's ``DictConfig``."""
+
+from __future__ import annotations
+
+import dataclasses
+import typing
+from collections.abc import Mapping
+from typing import Any, TypeVar
+
+T = TypeVar("T")
+
+
+def to_plain(obj: Any) -> Any:
+    """A Hydra/OmegaConf node as plain Python containers (other objects unchanged)."""
+    try:
+        from omegaconf import DictConfig, ListConfig, OmegaConf
+    except ImportError:  # pragma: no cover - omegaconf ships with hydra-core
+        return obj
+    if isinstance(obj, DictConfig | ListConfig):
+        return OmegaConf.to_container(obj, resolve=True)
+    return obj
+
+
+def dataclass_from_dict(cls: type[T], values: Mapping[str, Any] | None, where: str = "") -> T:
+    """Instantiate dataclass ``cls`` from ``values``, recursing into dataclass fields.
+
+    Unknown keys raise a ``ValueError`` that names the key, where it was found and the
+    allowed keys; lists become tuples where the field's default is a tuple.
+    """
+    values = to_plain(values) or {}
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    unknown = sorted(set(values) - set(fields))
+    if unknown:
+        raise ValueError(
+            f"unknown config keys {unknown} in {where or cls.__name__}; allowed: {sorted(fields)}"
+        )
+    hints = typing.get_type_hints(cls)
+    kwargs = {}
+    for name, value in values.items():
+        hint = hints.get(name)
+        if dataclasses.is_dataclass(hint) and isinstance(value, Mapping):
+            value = dataclass_from_dict(hint, value, f"{where}.{name}" if where else name)
+        elif isinstance(value, list) and typing.get_origin(hint) is tuple:
+            value = tuple(value)
+        kwargs[name] = value
+    return cls(**kwargs)

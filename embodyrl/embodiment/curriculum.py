@@ -1,0 +1,72 @@
+"""Performance-based curriculum: one level in [0, 1] per env, moved by its episodes ([S]).
+
+At each env's reset the level rises by ``step`` if the episode lasted the full episode
+length and its mean xy velocity-tracking error was at most ``max_tracking_error``, else it
+falls by ``step``. The level interpolates every term's range from its nominal value
+(level 0) to the full range (level 1), and scales the env's penalties from
+``penalty_floor`` (level 0) up to 1.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+
+
+@dataclass
+class Curriculum:
+    """The level rule.
+
+    Args:
+        initial_level: level of every env before its first episode.
+        step: level change per episode (0.01: 100 levels).
+        max_tracking_error: mean xy tracking error (m/s) that still counts as a success.
+        episode_length: steps a successful episode lasts; None takes the env's
+            ``cfg.episode_length``.
+        penalty_floor: penalty scale at level 0 (1 at level 1).
+    """
+
+    initial_level: float = 0.0
+    step: float = 0.01
+    max_tracking_error: float = 0.4
+    episode_length: int | None = None
+    penalty_floor: float = 0.3
+
+    def __post_init__(self) -> None:
+        checks = {
+            "initial_level": 0.0 <= self.initial_level <= 1.0,
+            "step": 0.0 < self.step <= 1.0,
+            "max_tracking_error": self.max_tracking_error >= 0.0,
+            "penalty_floor": 0.0 <= self.penalty_floor <= 1.0,
+            "episode_length": self.episode_length is None or self.episode_length >= 1,
+        }
+        for name, ok in checks.items():
+            if not ok:
+                raise ValueError(f"curriculum {name}={getattr(self, name)!r} is out of range")
+
+    def success(
+        self, episode_steps: torch.Tensor, mean_error: torch.Tensor, episode_length: int
+    ) -> torch.Tensor:
+        """Bool per episode: full length and tracking error within the threshold."""
+        length = self.episode_length or episode_length
+        return (episode_steps >= length) & (mean_error <= self.max_tracking_error)
+
+    def update(self, level: torch.Tensor, success: torch.Tensor) -> torch.Tensor:
+        """New levels: +step after a success, -step otherwise, clamped to [0, 1]."""
+        delta = torch.where(success, self.step, -self.step).to(level.dtype)
+        return (level + delta.reshape(level.shape)).clamp(0.0, 1.0)
+
+    def penalty_scale(self, level: torch.Tensor) -> torch.Tensor:
+        """Penalty multiplier for ``level``: ``penalty_floor`` at 0, rising linearly to 1."""
+        return self.penalty_floor + (1.0 - self.penalty_floor) * level
+
+
+def interpolate(
+    low: float, high: float, nominal: float, level: torch.Tensor
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """Range at ``level``: from (nominal, nominal) at 0 to (low, high) at 1."""
+    return nominal + level * (low - nominal), nominal + level * (high - nominal)
+
+
+__all__ = ["Curriculum", "interpolate"]

@@ -1,0 +1,239 @@
+"""Randomisation terms: one small config per randomised quantity, checked at construction.
+
+Every term draws U[low, high] per slot (a leg, a joint, an axis) at full curriculum level,
+keeps ``nominal`` when disabled, and can be pinned with ``fixed``. Defaults are the paper's
+final ranges (Table "randomization scheme") plus the nominal-position offset of [S].
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import torch
+
+from embodyrl.robots.go2 import constants as go2
+
+LEG_NAMES = go2.LEG_NAMES
+JOINTS_PER_LEG = len(go2.JOINT_KINDS)
+
+
+@dataclass
+class Term:
+    """One randomised quantity.
+
+    Args:
+        range: (low, high) of the uniform draw at curriculum level 1.
+        nominal: the unperturbed value: used at curriculum level 0 and when disabled.
+        enabled: False keeps ``nominal``.
+        fixed: always this value instead of a draw (a number, one value per slot, one row
+            per env, or for ``joint_limit_scale`` a ``{leg: value}`` dict).
+        curriculum: False draws from the full range at every curriculum level.
+    """
+
+    range: tuple[float, float] = (0.0, 0.0)
+    nominal: float = 0.0
+    enabled: bool = True
+    fixed: Any = None
+    curriculum: bool = True
+
+
+@dataclass
+class JointLimitTerm(Term):
+    """Per-leg joint-limit scale f: each leg is constrained with probability ``prob``, then
+    f ~ U[range]; unconstrained legs keep f = 1 (the intact joint)."""
+
+    range: tuple[float, float] = (0.0, 0.5)
+    nominal: float = 1.0
+    prob: float = 0.25
+
+
+@dataclass
+class PushTerm(Term):
+    """Horizontal trunk kicks: at random times (mean interval ``interval_s``) the trunk's
+    (vx, vy) velocity jumps by U[range] m/s per component."""
+
+    range: tuple[float, float] = (-1.0, 1.0)
+    interval_s: float = 8.0
+
+
+_DEG = math.pi / 180.0
+
+#: name -> (default term, slots per env). The order is the sampling order.
+_DEFAULTS: dict[str, tuple[Term, int]] = {
+    "joint_limit_scale": (JointLimitTerm(), len(LEG_NAMES)),
+    "trunk_mass_offset": (Term(range=(-3.0, 7.0)), 1),
+    "motor_strength": (Term(range=(0.5, 1.5), nominal=1.0), go2.NUM_JOINTS),
+    "kp_scale": (Term(range=(0.5, 1.5), nominal=1.0), go2.NUM_JOINTS),
+    "kd_scale": (Term(range=(0.5, 1.5), nominal=1.0), go2.NUM_JOINTS),
+    "friction": (Term(range=(0.05, 2.0), nominal=1.0), 1),
+    "gravity_offset": (Term(range=(-1.0, 1.0)), 3),
+    "nominal_offset": (Term(range=(-0.05, 0.05)), go2.NUM_JOINTS),
+    "init_roll_pitch": (Term(range=(-11.25 * _DEG, 11.25 * _DEG)), 2),
+    "init_yaw": (Term(range=(-math.pi, math.pi), curriculum=False), 1),
+    "push": (PushTerm(), 2),
+}
+
+TERM_NAMES: tuple[str, ...] = tuple(_DEFAULTS)
+"""All term names, in sampling order."""
+
+TERM_WIDTH: dict[str, int] = {k: w for k, (_, w) in _DEFAULTS.items()}
+"""Slots per env of each term: legs (4), joints (12), axes (3 or 2) or one value."""
+
+#: Terms that are state of an episode (kept per env, observed); ``push`` is an event.
+STATE_TERMS: tuple[str, ...] = tuple(k for k in TERM_NAMES if k != "push")
+
+#: Embodiment fields (of :class:`~embodyrl.embodiment.params.Embodiment`) each term moves.
+TERM_FIELDS: dict[str, tuple[str, ...]] = {
+    "joint_limit_scale": ("joint_range",),
+    "trunk_mass_offset": ("trunk_mass",),
+    "motor_strength": ("torque_limit",),
+    "kp_scale": ("kp",),
+    "kd_scale": ("kd",),
+    "friction": ("friction",),
+    "gravity_offset": ("gravity",),
+    "nominal_offset": ("nominal", "joint_range"),
+    "init_roll_pitch": (),
+    "init_yaw": (),
+    "push": (),
+}
+
+
+def default_terms() -> dict[str, Term]:
+    """Fresh copies of the default terms (the paper's final ranges)."""
+    return {k: dataclasses.replace(t) for k, (t, _) in _DEFAULTS.items()}
+
+
+def check_name(name: str, allowed: Sequence[str] = TERM_NAMES) -> None:
+    """Fail with the known names when ``name`` is not a term."""
+    if name not in allowed:
+        raise ValueError(f"unknown randomisation term {name!r}; known terms: {list(allowed)}")
+
+
+def check_value(name: str, what: str, value: torch.Tensor | float) -> None:
+    """Reject values that are meaningless for term ``name`` (``what`` names the field)."""
+    v = torch.as_tensor(value, dtype=torch.float64)
+    where = f"term {name!r}: {what}"
+    if not bool(torch.isfinite(v).all()):
+        raise ValueError(f"{where} has non-finite values")
+    lo, hi = v.min().item(), v.max().item()
+    if name == "joint_limit_scale" and (lo < 0.0 or hi > 1.0):
+        raise ValueError(f"{where}: scale {lo if lo < 0 else hi} lies outside [0, 1]")
+    if name == "trunk_mass_offset" and go2.TRUNK_MASS + lo <= 0.0:
+        raise ValueError(
+            f"{where}: offset {lo} kg would make the trunk mass "
+            f"{go2.TRUNK_MASS} + ({lo}) = {go2.TRUNK_MASS + lo:.3f} kg, which is not positive"
+        )
+    if name == "motor_strength" and lo <= 0.0:
+        raise ValueError(f"{where}: motor strength {lo} must be > 0 (torque limits stay positive)")
+    if name in ("kp_scale", "kd_scale", "friction") and lo < 0.0:
+        raise ValueError(f"{where}: {lo} must be >= 0")
+
+
+def fixed_tensor(name: str, value: Any) -> torch.Tensor:
+    """A fixed value of term ``name`` as float32 [M, width] (M = 1 or one row per env).
+
+    Accepts a number, ``width`` numbers (one per slot), M numbers for a one-slot term, an
+    [M, width] array, or for ``joint_limit_scale`` a ``{leg: number or M numbers}`` dict whose
+    missing legs stay intact (1.0).
+    """
+    check_name(name)
+    width = TERM_WIDTH[name]
+    if isinstance(value, Mapping):
+        if name != "joint_limit_scale":
+            raise ValueError(f"term {name!r}: a {{leg: value}} dict only fits joint_limit_scale")
+        for leg in value:
+            if leg not in LEG_NAMES:
+                raise ValueError(f"term {name!r}: unknown leg {leg!r}; legs: {list(LEG_NAMES)}")
+        cols = [torch.as_tensor(value.get(leg, 1.0), dtype=torch.float32) for leg in LEG_NAMES]
+        rows = max(c.numel() for c in cols)
+        t = torch.stack([c.reshape(-1).expand(rows) for c in cols], dim=-1)
+    else:
+        t = torch.as_tensor(value, dtype=torch.float32)
+        if t.dim() == 0:
+            t = t.expand(1, width)
+        elif t.dim() == 1:
+            t = t.unsqueeze(-1) if width == 1 else t.unsqueeze(0)
+        if t.dim() != 2 or t.shape[-1] not in (1, width):
+            raise ValueError(
+                f"term {name!r}: fixed value of shape {tuple(t.shape)} does not fit [envs, {width}]"
+            )
+        t = t.expand(t.shape[0], width)
+    t = t.clone()
+    check_value(name, "value", t)
+    return t
+
+
+def validate_term(name: str, term: Term) -> Term:
+    """Check one term (messages name it) and return it with a float tuple range."""
+    check_name(name)
+    default = _DEFAULTS[name][0]
+    if not isinstance(term, type(default)):
+        raise TypeError(f"term {name!r} must be a {type(default).__name__}, got {type(term)}")
+    try:
+        lo, hi = (float(x) for x in term.range)
+    except (TypeError, ValueError):
+        raise ValueError(f"term {name!r}: range must be two numbers, got {term.range!r}") from None
+    if not (math.isfinite(lo) and math.isfinite(hi)):
+        raise ValueError(f"term {name!r}: range {term.range!r} is not finite")
+    if lo > hi:
+        raise ValueError(f"term {name!r}: inverted range ({lo}, {hi}): low > high")
+    term = dataclasses.replace(term, range=(lo, hi), nominal=float(term.nominal))
+    check_value(name, "range", torch.tensor([lo, hi]))
+    check_value(name, "nominal", term.nominal)
+    if term.fixed is not None:
+        fixed_tensor(name, term.fixed)
+    if isinstance(term, JointLimitTerm) and not 0.0 <= float(term.prob) <= 1.0:
+        raise ValueError(f"term {name!r}: probability {term.prob} lies outside [0, 1]")
+    if isinstance(term, PushTerm) and not float(term.interval_s) > 0.0:
+        raise ValueError(f"term {name!r}: interval_s must be > 0, got {term.interval_s}")
+    return term
+
+
+def make_terms(overrides: Mapping[str, Any] | None = None) -> dict[str, Term]:
+    """The default terms with ``overrides`` applied, all validated.
+
+    An override is a :class:`Term`, a mapping of fields to replace (YAML-friendly),
+    ``False``/``True`` to switch the term off/on, or any other value to fix it.
+    """
+    terms = default_terms()
+    for name, value in (overrides or {}).items():
+        check_name(name)
+        default = terms[name]
+        fields = {f.name for f in dataclasses.fields(default)}
+        if isinstance(value, Term):
+            terms[name] = value
+        elif isinstance(value, Mapping) and not (
+            name == "joint_limit_scale" and not set(value) & fields  # a {leg: scale} dict
+        ):
+            unknown = sorted(set(value) - fields)
+            if unknown:
+                raise ValueError(
+                    f"term {name!r}: unknown fields {unknown}; known: {sorted(fields)}"
+                )
+            terms[name] = dataclasses.replace(default, **dict(value))
+        elif isinstance(value, bool):
+            terms[name] = dataclasses.replace(default, enabled=value)
+        elif value is None:
+            raise ValueError(f"term {name!r}: None is not a setting; use False to switch it off")
+        else:
+            terms[name] = dataclasses.replace(default, fixed=value)
+    return {name: validate_term(name, term) for name, term in terms.items()}
+
+
+__all__ = [
+    "JointLimitTerm",
+    "PushTerm",
+    "STATE_TERMS",
+    "TERM_FIELDS",
+    "TERM_NAMES",
+    "TERM_WIDTH",
+    "Term",
+    "default_terms",
+    "fixed_tensor",
+    "make_terms",
+    "validate_term",
+]
