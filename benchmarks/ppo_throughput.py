@@ -79,14 +79,19 @@ def main() -> None:
         bf16_s = learner_step_s(trainer, batch, bf16=True)
         trainer.logger.close()
     frames = cfg.num_envs * cfg.steps_per_env
-    print(f"config: num_envs={cfg.num_envs} steps_per_env={cfg.steps_per_env} "
-          f"epochs={cfg.ppo.epochs} minibatches={cfg.ppo.minibatches} threads={torch.get_num_threads()}")
+    print(
+        f"config: num_envs={cfg.num_envs} steps_per_env={cfg.steps_per_env} "
+        f"epochs={cfg.ppo.epochs} minibatches={cfg.ppo.minibatches} "
+        f"threads={torch.get_num_threads()}"
+    )
     print(f"env-only frames/s        {env_fps:10.0f}")
     print(f"collect frames/s         {collect_fps:10.0f}")
     print(f"PPO end-to-end frames/s  {e2e_fps:10.0f}")
     print(f"ratio (PPO / env-only)   {e2e_fps / env_fps:10.2f}")
-    print(f"learner step ({frames} frames): float32 {fp32_s:.2f} s, bf16 autocast {bf16_s:.2f} s, "
-          f"bf16 speed-up {fp32_s / bf16_s:.2f}x")
+    print(
+        f"learner step ({frames} frames): float32 {fp32_s:.2f} s, bf16 autocast {bf16_s:.2f} s, "
+        f"bf16 speed-up {fp32_s / bf16_s:.2f}x"
+    )
 
 
 if __name__ == "__main__":

@@ -1,4 +1,6 @@
 # @package _global_
-# The paper's full embodiment randomisation with the performance curriculum.
+# The paper's full embodiment randomisation (final ranges) with the performance curriculum.
 run_name: ppo_urma_embodiment
 total_frames: 100_000_000
+randomization:
+  curriculum: true

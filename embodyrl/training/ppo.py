@@ -151,9 +151,10 @@ class PPOTrainer:
             auto_register_policy_transforms=False,
         )
 
-    def _done_training(self, start: float) -> bool:
+    def _done_training(self) -> bool:
+        # counters["wall_clock_s"] already holds the run's total time (earlier sessions included)
         budget = self.cfg.get("max_minutes")
-        elapsed = self.counters["wall_clock_s"] + time.perf_counter() - start
+        elapsed = self.counters["wall_clock_s"]
         return self.counters["frames"] >= self.cfg.total_frames or (
             budget is not None and elapsed >= 60.0 * budget
         )
@@ -199,7 +200,7 @@ class PPOTrainer:
                 )
                 if it % cfg.checkpoint.every == 0:
                     self.save()
-                if self._done_training(start):
+                if self._done_training():
                     break
                 t_collect = time.perf_counter()
         except KeyboardInterrupt:

@@ -66,6 +66,8 @@ from embodyrl.robots.go2 import constants as C
 
 # Collision bitmasks.
 FLOOR_CONTYPE, FLOOR_CONAFFINITY = 1, 1
+JOINT_LIMIT_SOLREF = (2 * C.SIM_DT, 1.0)
+JOINT_LIMIT_SOLIMP = (0.99, 0.999, 0.001, 0.5, 2.0)
 ROBOT_CONTYPE, ROBOT_CONAFFINITY = 0, 1
 
 FOOT_FRICTION = (0.8, 0.02, 0.01)
@@ -117,6 +119,10 @@ def _add_leg(trunk, leg: str, leg_index: int) -> None:
         armature=C.JOINT_ARMATURE,
         frictionloss=C.JOINT_FRICTIONLOSS,
         damping=C.JOINT_DAMPING,
+        # Stiff joint limits (time constant 2 * dt, impedance near 1): a joint-limit scale,
+        # a locked joint included, must hold physically while the policy pushes against it.
+        solreflimit=JOINT_LIMIT_SOLREF,
+        solimplimit=JOINT_LIMIT_SOLIMP,
     )
 
     hx, hy, hz = C.HIP_POS

@@ -1,0 +1,94 @@
+"""Export a trained run as a small, self-describing artifact folder with a model card."""
+
+from __future__ import annotations
+
+import csv
+import json
+import shutil
+import subprocess
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from embodyrl.eval.plots import plot_learning_curves
+
+CURVE_KEYS = ("eval/return", "eval/tracking_xy", "train/episode_return", "train/tracking_xy")
+
+
+def git_commit() -> str:
+    """The current commit hash (with ``-dirty`` when the tree has changes), or ``unknown``."""
+    try:
+        sha = subprocess.run(
+            ["git", "rev-parse", "HEAD"], capture_output=True, text=True, check=True
+        ).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain"], capture_output=True, text=True)
+        return sha + ("-dirty" if dirty.stdout.strip() else "")
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+
+
+def _table(results: Mapping[str, Mapping[str, float]]) -> list[str]:
+    metrics = list(next(iter(results.values())))
+    lines = ["| condition | " + " | ".join(metrics) + " |", "|---" * (len(metrics) + 1) + "|"]
+    for name, row in results.items():
+        lines.append(f"| {name} | " + " | ".join(f"{row[m]:.3f}" for m in metrics) + " |")
+    return lines
+
+
+def export_run(
+    checkpoint: str | Path,
+    out_dir: str | Path,
+    results: Mapping[str, Mapping[str, float]],
+    verdicts: Mapping[str, bool],
+    notes: str = "",
+) -> Path:
+    """Copy the checkpoint, its metrics CSV and a learning-curve PNG to ``out_dir`` and write
+    ``MODEL_CARD.md`` and ``eval.json`` beside them. Returns the card's path."""
+    import torch
+
+    checkpoint, out = Path(checkpoint), Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    state: dict[str, Any] = torch.load(checkpoint, map_location="cpu", weights_only=False)
+    shutil.copyfile(checkpoint, out / "policy.pt")
+    run_dir = Path(state.get("run_dir", checkpoint.parent.parent))
+    metrics_csv = run_dir / "metrics.csv"
+    curve = None
+    if metrics_csv.is_file():
+        shutil.copyfile(metrics_csv, out / "metrics.csv")
+        with open(metrics_csv, newline="") as f:
+            columns = next(csv.reader(f), [])
+        keys = tuple(k for k in CURVE_KEYS if k in columns)
+        if keys:
+            curve = plot_learning_curves(
+                metrics_csv, out / "learning_curve.png", y_keys=keys, title=out.name
+            )
+    (out / "eval.json").write_text(json.dumps({"results": results, "criteria": verdicts}, indent=2))
+    c = state["counters"]
+    size_mb = (out / "policy.pt").stat().st_size / 2**20
+    lines = [
+        f"# Model card: {out.name}",
+        "",
+        notes,
+        "",
+        "## Training",
+        f"- commit: `{git_commit()}`",
+        f"- frames: {c['frames']:,} in {c['iteration']} PPO iterations",
+        f"- wall-clock: {c['wall_clock_s'] / 60:.1f} min (training loop, all segments)",
+        f"- resumes: {c['resumes']}",
+        f"- checkpoint: `policy.pt` ({size_mb:.1f} MB; `resume=` it to continue training)",
+        "",
+        "## Evaluation (deterministic policy, one 20-s episode per env)",
+        *_table(results),
+        "",
+        "## Acceptance criteria",
+        *[f"- {k}: {'PASS' if v else 'FAIL'}" for k, v in verdicts.items()],
+        "",
+    ]
+    if curve is not None:
+        lines += ["## Learning curve", "", "![learning curve](learning_curve.png)", ""]
+    lines += ["## Config", "", "```yaml", yaml.safe_dump(state["config"], sort_keys=False), "```"]
+    card = out / "MODEL_CARD.md"
+    card.write_text("\n".join(lines))
+    return card

@@ -1,0 +1,23 @@
+"""Load a trained URMA policy from a PPO checkpoint, without the trainer around it."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from torchrl.modules import ProbabilisticActor
+
+from embodyrl.config_utils import dataclass_from_dict
+from embodyrl.modules import URMAConfig, make_urma_actor
+from embodyrl.training.checkpoint import load_checkpoint
+
+
+def load_policy(checkpoint: str | Path) -> tuple[ProbabilisticActor, dict]:
+    """(the checkpoint's URMA actor in eval mode, the checkpoint dict)."""
+    state = load_checkpoint(checkpoint, weights_only=False)
+    if "actor" not in state or "config" not in state:
+        raise ValueError(f"{checkpoint} is not a PPO checkpoint (no 'actor'/'config' entries)")
+    model_cfg = dataclass_from_dict(URMAConfig, state["config"].get("model"), "model")
+    actor = make_urma_actor(model_cfg)
+    actor.load_state_dict(state["actor"])
+    actor.eval()
+    return actor, state
