@@ -74,7 +74,8 @@ def main() -> None:
         trainer = PPOTrainer(cfg, run_dir)
         env_fps = env_only_fps(trainer, cfg.steps_per_env * 2)
         e2e_fps, collect_fps, learn_s = ppo_fps(trainer, args.iterations)
-        batch = trainer.env.rollout(cfg.steps_per_env, trainer.actor, break_when_any_done=False)
+        with torch.no_grad():
+            batch = trainer.env.rollout(cfg.steps_per_env, trainer.actor, break_when_any_done=False)
         fp32_s = learner_step_s(trainer, batch, bf16=False)
         bf16_s = learner_step_s(trainer, batch, bf16=True)
         trainer.logger.close()

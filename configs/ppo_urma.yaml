@@ -12,7 +12,8 @@ steps_per_env: 24           # frames per iteration = num_envs * steps_per_env
 total_frames: 30_000_000
 max_minutes: null           # stop (and checkpoint) after this much wall-clock
 threads: null               # torch threads (default: all cores)
-resume: null                # path to a checkpoint to continue from
+resume: null                # path to a checkpoint to continue from (same run, same logs)
+init_from: null             # path to a checkpoint whose actor/critic start a new run
 
 env: {}                     # overrides of embodyrl.envs.Go2EnvConfig
 randomization: null         # kwargs of embodyrl.embodiment.EmbodimentRandomization (null: nominal Go2)

@@ -3,7 +3,7 @@
 # gentle pushes), no curriculum.
 run_name: ppo_urma_nominal
 total_frames: 30_000_000
-max_minutes: 70
+max_minutes: 60
 randomization:
   terms:
     joint_limit_scale: false

@@ -94,9 +94,13 @@ class PPOTrainer:
         )
         self.counters = {"iteration": 0, "frames": 0, "wall_clock_s": 0.0, "resumes": 0}
         self.checkpoints = CheckpointManager(self.run_dir / "checkpoints", cfg.checkpoint.keep_last)
-        resume = cfg.get("resume")
+        resume, init_from = cfg.get("resume"), cfg.get("init_from")
+        if resume and init_from:
+            raise ValueError("give either resume (continue a run) or init_from (new run), not both")
         if resume:
             self._restore(load_checkpoint(resume, weights_only=False))
+        elif init_from:
+            self._init_weights(load_checkpoint(init_from, weights_only=False))
         self.logger = RunLogger(
             self.run_dir,
             to_plain(cfg),
@@ -135,6 +139,11 @@ class PPOTrainer:
         set_rng_state(state["rng"])
         self.counters = dict(state["counters"])
         self.counters["resumes"] += 1
+
+    def _init_weights(self, state: Mapping[str, Any]) -> None:
+        """Start a new run from another run's actor and critic (counters start at zero)."""
+        self.actor.load_state_dict(state["actor"])
+        self.critic.load_state_dict(state["critic"])
 
     def save(self) -> Path:
         return self.checkpoints.save(self.state_dict(), self.counters["iteration"])
