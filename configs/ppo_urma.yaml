@@ -7,7 +7,7 @@ defaults:
 
 seed: 0
 run_name: ppo_urma
-num_envs: 512
+num_envs: 1024
 steps_per_env: 24           # frames per iteration = num_envs * steps_per_env
 total_frames: 30_000_000
 max_minutes: null           # stop (and checkpoint) after this much wall-clock
@@ -25,7 +25,7 @@ model:                      # overrides of embodyrl.modules.URMAConfig; sized fo
   critic_sizes: [256, 128, 64]
 
 ppo:
-  epochs: 4
+  epochs: 3
   minibatches: 4
   lr: 1.0e-3
   lr_schedule: adaptive     # adaptive | linear | constant
@@ -34,7 +34,7 @@ ppo:
   max_lr: 1.0e-2
   clip_epsilon: 0.2
   clip_value: 0.2
-  entropy_coeff: 0.002
+  entropy_coeff: 0.01
   critic_coeff: 1.0
   gamma: 0.99
   lmbda: 0.95

@@ -256,9 +256,8 @@ class PPOTrainer:
                 self.optimizer.step()
                 kl = float(out["kl_approx"])
                 self.schedule.after_minibatch(kl)
-                stats = {
-                    k: float(out[k]) for k in (*LOSS_KEYS, "entropy", "clip_fraction") if k in out
-                }
+                logged = (*LOSS_KEYS, "entropy", "clip_fraction")
+                stats = {k: out[k].detach().item() for k in logged if k in out}
                 stats.update(kl=kl, grad_norm=float(grad_norm))
                 for k, v in stats.items():
                     sums[k] = sums.get(k, 0.0) + v
