@@ -4,6 +4,10 @@ VENV ?= .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
+# `make train` trains on the recipe defaults for a bounded time (resumable); pass your own
+# recipe overrides instead, e.g. `make train ARGS="preset=nominal"`.
+ARGS ?= max_minutes=15
+
 .PHONY: install train test lint bench clean
 
 $(STAMP): pyproject.toml
