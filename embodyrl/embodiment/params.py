@@ -7,17 +7,6 @@ from tensordict import tensorclass
 
 from embodyrl.robots.go2 import constants as go2
 
-#: Fields the simulator must be told about when they change, and the backend call for each.
-PHYSICAL_FIELDS = (
-    "trunk_mass",
-    "joint_range",
-    "torque_limit",
-    "kp",
-    "kd",
-    "friction",
-    "gravity",
-)
-
 
 @tensorclass
 class Embodiment:

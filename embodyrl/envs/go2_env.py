@@ -100,6 +100,7 @@ class Go2Env(EnvBase):
         self.foot_contact = torch.zeros(n, f, dtype=torch.bool)
         self.blowup_count = 0
         self._description: tuple[torch.Tensor, torch.Tensor] | None = None
+        self._command_scale = torch.tensor(cfg.obs_scales.command, dtype=torch.float32)
         self._rng = torch.Generator()
         self._make_specs()
         self.set_seed(seed if seed is not None else int(torch.randint(0, 2**31 - 1, ()).item()))
@@ -320,9 +321,12 @@ class Go2Env(EnvBase):
             ],
             dim=-1,
         )
-        command_scale = torch.tensor(s.command)
         body_state = torch.cat(
-            [kin["ang_vel"] * s.ang_vel, self.command * command_scale, kin["projected_gravity"]],
+            [
+                kin["ang_vel"] * s.ang_vel,
+                self.command * self._command_scale,
+                kin["projected_gravity"],
+            ],
             dim=-1,
         )
         privileged = torch.cat(
