@@ -28,10 +28,12 @@ from dataclasses import dataclass
 import torch
 from tensordict.nn import TensorDictModule, TensorDictModuleBase, TensorDictSequential
 from torch import nn
+from torch.nn import functional as F
 from torchrl.data import Bounded, Composite, TensorSpec
 from torchrl.modules import IndependentNormal, ProbabilisticActor, TanhNormal, ValueOperator
 
 from embodyrl.modules.layers import HIDDEN_GAIN, mlp, orthogonal_linear, to_float32
+from embodyrl.modules.unique_rows import UniqueRows, per_unique_row
 
 # TensorDict keys (docs/interfaces.md).
 JOINT_DESCRIPTION_KEY = ("embodiment", "joint_description")
@@ -86,7 +88,8 @@ class URMAConfig:
 
 
 class DescriptionEncoder(nn.Module):
-    """E_lat: per-joint ``Linear(D, L) -> LayerNorm -> ELU -> Linear(L, L)``."""
+    """E_lat: per-joint ``Linear(D, L) -> LayerNorm -> ELU -> Linear(L, L)``, run once per
+    distinct description in the batch."""
 
     def __init__(self, cfg: URMAConfig):
         super().__init__()
@@ -99,7 +102,7 @@ class DescriptionEncoder(nn.Module):
         )
 
     def forward(self, joint_description: torch.Tensor) -> torch.Tensor:
-        return self.net(joint_description)
+        return per_unique_row(self.net, joint_description, row_dims=2)
 
 
 class JointEncoder(nn.Module):
@@ -135,7 +138,12 @@ class JointEncoder(nn.Module):
         self, joint_latent: torch.Tensor, joint_state: torch.Tensor
     ) -> tuple[torch.Tensor, torch.Tensor]:
         """Returns (feature ``[..., M * V]``, per-joint value ``[..., J, V]``)."""
-        mask = self.mask(joint_latent)
+        return self.aggregate(per_unique_row(self.mask, joint_latent, row_dims=2), joint_state)
+
+    def aggregate(
+        self, mask: torch.Tensor, joint_state: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """``forward`` given the mask ``[..., J, M]``."""
         value = self.value_head(joint_state)
         # [..., M, J] @ [..., J, V] = sum over joints of outer(mask_j, value_j).
         feature = torch.matmul(mask.transpose(-1, -2), value.to(mask.dtype))
@@ -174,15 +182,32 @@ class URMAActorCore(nn.Module):
         joint_state: torch.Tensor,
         body_state: torch.Tensor,
     ) -> tuple[torch.Tensor, torch.Tensor]:
-        feature, value = self.joint_encoder(joint_latent, joint_state)
+        # Everything that depends on the latent alone runs once per distinct embodiment.
+        unique = UniqueRows(joint_latent, row_dims=2)
+        mask = unique.expand(self.joint_encoder.mask(unique.rows))
+        feature, value = self.joint_encoder.aggregate(mask, joint_state)
         core_out = self.core(torch.cat([feature, body_state, body_description], dim=-1))
-        num_joints = joint_latent.shape[-2]
-        core_per_joint = core_out.unsqueeze(-2).expand(*core_out.shape[:-1], num_joints, -1)
         # Stop-grad on the value branch: the decoder does not shape the value encoder.
-        decoder_in = torch.cat([core_per_joint, value.detach(), joint_latent], dim=-1)
-        loc = to_float32(self.decoder(decoder_in).squeeze(-1))
-        scale = self.log_std(joint_latent).exp()
+        hidden = self._decoder_first_layer(core_out, value.detach(), unique)
+        for layer in list(self.decoder)[1:]:
+            hidden = layer(hidden)
+        loc = to_float32(hidden.squeeze(-1))
+        scale = unique.expand(self.log_std(unique.rows)).exp()
         return loc, scale
+
+    def _decoder_first_layer(
+        self, core_out: torch.Tensor, value: torch.Tensor, latent: UniqueRows
+    ) -> torch.Tensor:
+        """The decoder's first Linear on ``[core, value_j, latent_j]`` per joint, computed as
+        the sum of its column blocks: the core part once per sample (not per joint), the
+        latent part once per distinct embodiment. Same weights, same result."""
+        first = self.decoder[0]
+        w_core, w_value, w_latent = first.weight.split(
+            [core_out.shape[-1], value.shape[-1], latent.rows.shape[-1]], dim=1
+        )
+        per_sample = F.linear(core_out, w_core, first.bias).unsqueeze(-2)
+        per_latent = latent.expand(F.linear(latent.rows, w_latent))
+        return per_sample + F.linear(value, w_value) + per_latent
 
 
 class URMACritic(nn.Module):
@@ -212,8 +237,10 @@ class URMACritic(nn.Module):
         body_state: torch.Tensor,
         privileged: torch.Tensor,
     ) -> torch.Tensor:
-        latent = self.description_encoder(joint_description)
-        feature, _ = self.joint_encoder(latent, joint_state)
+        unique = UniqueRows(joint_description, row_dims=2)
+        latent = self.description_encoder(unique.rows)
+        mask = unique.expand(self.joint_encoder.mask(latent))
+        feature, _ = self.joint_encoder.aggregate(mask, joint_state)
         x = torch.cat([feature, body_state, body_description, privileged], dim=-1)
         return to_float32(self.head(x))
 

@@ -80,8 +80,14 @@ class PPOTrainer:
             normalize_advantage=True,
             clip_value=ppo.get("clip_value"),
         )
+        # deactivate_vmap: value and next value in two plain calls, so the critic's
+        # per-distinct-embodiment encoding (torch.unique) applies; vmap would bypass it.
         self.gae = GAE(
-            gamma=ppo.gamma, lmbda=ppo.lmbda, value_network=self.critic, average_gae=False
+            gamma=ppo.gamma,
+            lmbda=ppo.lmbda,
+            value_network=self.critic,
+            average_gae=False,
+            deactivate_vmap=True,
         )
         self.optimizer = torch.optim.Adam(self.loss.parameters(), lr=ppo.lr)
         self.schedule = LearningRateSchedule(

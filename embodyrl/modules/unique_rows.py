@@ -1,0 +1,85 @@
+"""Compute per-row work once per distinct row.
+
+A PPO minibatch holds a few thousand samples but only as many distinct embodiments as there
+were episodes in the batch (about one per env), and URMA's description encoder and mask head
+depend on the description alone. ``UniqueRows`` groups equal rows, so that work runs on the
+distinct rows and is gathered back. The grouping is exact: rows are keyed by a hash of their
+bits, then checked element-wise; if two different rows ever share a key, every row is kept
+(slower, still correct). Under ``torch.vmap`` (whose batching cannot produce data-dependent
+shapes) every row is kept too.
+
+Gradients: outputs and parameter gradients equal the ungrouped computation. A gradient with
+respect to ``x`` itself arrives summed on one row of each group; that is exact for whatever
+``x`` was computed from as long as equal rows come from equal inputs (URMA's latents of equal
+descriptions), which is how the networks here use it.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch._C._functorch import is_batchedtensor
+
+_PROJECTIONS: dict[int, torch.Tensor] = {}
+
+
+def _projection(width: int) -> torch.Tensor:
+    """Fixed odd int64 multipliers per row width (own generator: the global RNG is untouched)."""
+    if width not in _PROJECTIONS:
+        gen = torch.Generator().manual_seed(width)
+        weights = torch.randint(-(2**62), 2**62, (width,), dtype=torch.int64, generator=gen)
+        _PROJECTIONS[width] = weights | 1
+    return _PROJECTIONS[width]
+
+
+def _row_keys(flat: torch.Tensor) -> torch.Tensor:
+    """One int64 key per row from the rows' float32 bit patterns. Integer sums wrap and are
+    exact, so equal rows get equal keys whatever the summation order."""
+    bits = flat.detach().reshape(flat.shape[0], -1).float().view(torch.int32).long()
+    return (bits * _projection(bits.shape[1]).to(bits.device)).sum(-1)
+
+
+class UniqueRows:
+    """The distinct rows of ``x`` over its leading dims; a row is its last ``row_dims`` dims.
+
+    ``rows`` holds the distinct rows ``[U, *row]``; ``expand(y)`` maps a per-distinct-row
+    result ``[U, ...]`` back to ``[*leading, ...]``, so ``expand(rows)`` equals ``x``.
+    """
+
+    def __init__(self, x: torch.Tensor, row_dims: int) -> None:
+        if not 1 <= row_dims <= x.dim():
+            raise ValueError(f"row_dims={row_dims} must be in [1, {x.dim()}] for shape {x.shape}")
+        split = x.dim() - row_dims
+        self.leading = x.shape[:split]
+        flat = x.reshape(-1, *x.shape[split:])
+        self.inverse: torch.Tensor | None = None
+        self.rows = flat
+        if flat.shape[0] < 2 or is_batchedtensor(x):  # vmap cannot batch a data-dependent shape
+            return
+        _, inverse = torch.unique(_row_keys(flat), return_inverse=True)
+        num_unique = int(inverse.max()) + 1
+        if num_unique == flat.shape[0]:
+            return
+        first = torch.empty(num_unique, dtype=torch.long, device=flat.device)
+        first.scatter_(0, inverse, torch.arange(flat.shape[0], device=flat.device))
+        rows = flat[first]
+        if torch.equal(rows[inverse], flat):  # a key collision (or NaN) keeps every row
+            self.rows, self.inverse = rows, inverse
+
+    @property
+    def num_unique(self) -> int:
+        return self.rows.shape[0]
+
+    def expand(self, y: torch.Tensor) -> torch.Tensor:
+        """``[U, ...] -> [*leading, ...]``: each original row gets its distinct row's result."""
+        if self.inverse is not None:
+            y = y[self.inverse]
+        return y.reshape(*self.leading, *y.shape[1:])
+
+
+def per_unique_row(fn, x: torch.Tensor, row_dims: int) -> torch.Tensor:
+    """``fn(x)`` for a row-wise ``fn``, evaluated once per distinct row of ``x``."""
+    unique = UniqueRows(x, row_dims)
+    return unique.expand(fn(unique.rows))
+
+
+__all__ = ["UniqueRows", "per_unique_row"]
