@@ -46,6 +46,7 @@ eval:
   every: 25                 # iterations between deterministic evaluations (0: never)
   num_envs: 64
   steps: 1000
+  conditions: []            # also evaluate these (embodyrl.eval.conditions), e.g. [fr_leg_0.3]
 
 checkpoint:
   every: 10

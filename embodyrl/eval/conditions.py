@@ -66,12 +66,21 @@ def evaluate_conditions(
         raise ValueError(f"unknown conditions {unknown}; known: {sorted(CONDITIONS)}")
     results = {}
     for name in names:
-        cond = CONDITIONS[name]
-        randomization = {"terms": fixed_embodiment(**cond.embodiment)}
-        env = make_env(num_envs, seed, _env_cfg(env_cfg, cond.command), randomization)
+        env = make_condition_env(name, num_envs, seed, env_cfg)
         results[name] = evaluate_policy(env, policy, num_steps)
         env.close()
     return results
+
+
+def make_condition_env(
+    name: str, num_envs: int, seed: int, env_cfg: Mapping[str, Any] | None = None
+):
+    """The env batch of condition ``name``: its fixed embodiment and its command."""
+    if name not in CONDITIONS:
+        raise ValueError(f"unknown condition {name!r}; known: {sorted(CONDITIONS)}")
+    cond = CONDITIONS[name]
+    randomization = {"terms": fixed_embodiment(**cond.embodiment)}
+    return make_env(num_envs, seed, _env_cfg(env_cfg, cond.command), randomization)
 
 
 #: The issue's acceptance criteria: condition -> {metric: (comparison, threshold)}.

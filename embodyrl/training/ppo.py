@@ -25,6 +25,7 @@ from torchrl.objectives.value import GAE
 from tqdm import tqdm
 
 from embodyrl.config_utils import dataclass_from_dict, to_plain
+from embodyrl.eval.conditions import make_condition_env
 from embodyrl.eval.locomotion import evaluate_policy
 from embodyrl.logging import RunLogger
 from embodyrl.modules import URMAConfig, make_urma_actor, make_urma_critic
@@ -117,7 +118,7 @@ class PPOTrainer:
         )
         if resume:
             self.logger.truncate_after(self.counters["iteration"] + 1)
-        self._eval_env = None
+        self._eval_envs: dict[str | None, Any] = {}
 
     # ---------------------------------------------------------------- state
     def state_dict(self) -> dict:
@@ -271,17 +272,28 @@ class PPOTrainer:
         return {f"loss/{k}": v / n for k, v in sums.items()}
 
     # ----------------------------------------------------------------- eval
-    def eval_env(self):
-        if self._eval_env is None:
-            ev = self.cfg.eval
-            self._eval_env = make_env(ev.num_envs, self.cfg.seed + 10_000, self.cfg.env, None)
-        return self._eval_env
+    def eval_env(self, condition: str | None = None):
+        """The (cached) eval env: the nominal robot under training commands, or a named
+        condition of :data:`embodyrl.eval.conditions.CONDITIONS`."""
+        if condition not in self._eval_envs:
+            ev, seed = self.cfg.eval, self.cfg.seed + 10_000
+            if condition is None:
+                env = make_env(ev.num_envs, seed, self.cfg.env, None)
+            else:
+                env = make_condition_env(condition, ev.num_envs, seed, self.cfg.env)
+            self._eval_envs[condition] = env
+        return self._eval_envs[condition]
 
     def evaluate(self) -> dict[str, float]:
-        """Deterministic policy on the nominal robot, one full episode per eval env."""
-        with torch.autocast("cpu", dtype=torch.bfloat16, enabled=self.bf16_collect):
-            result = evaluate_policy(self.eval_env(), self.actor, self.cfg.eval.steps)
-        return {f"eval/{k}": v for k, v in result.items()}
+        """Deterministic policy, one full episode per eval env: the nominal robot
+        (``eval/<metric>``) and each of ``eval.conditions`` (``eval/<condition>/<metric>``)."""
+        metrics = {}
+        for condition in (None, *self.cfg.eval.get("conditions", ())):
+            with torch.autocast("cpu", dtype=torch.bfloat16, enabled=self.bf16_collect):
+                result = evaluate_policy(self.eval_env(condition), self.actor, self.cfg.eval.steps)
+            prefix = "eval/" if condition is None else f"eval/{condition}/"
+            metrics.update({prefix + k: v for k, v in result.items()})
+        return metrics
 
 
 def batch_metrics(data: TensorDictBase, env) -> dict[str, float]:

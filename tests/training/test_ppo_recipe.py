@@ -14,6 +14,7 @@ import pytest
 import torch
 from hydra import compose, initialize_config_dir
 
+from embodyrl.robots.go2.constants import LEG_NAMES
 from embodyrl.training import ppo as ppo_mod
 from embodyrl.training.checkpoint import load_checkpoint
 from embodyrl.training.ppo import LOSS_KEYS, PPOTrainer, run_dir_for_resume
@@ -328,3 +329,40 @@ def test_resume_from_missing_checkpoint(tmp_path):
     missing = tmp_path / "nowhere" / "latest.pt"
     with pytest.raises(FileNotFoundError, match="nowhere"):
         PPOTrainer(make_cfg(*QUICK, f"resume={missing}"), tmp_path / "run")
+
+
+# --------------------------------------------------------------------------- eval and presets
+
+
+def test_periodic_eval_covers_the_configured_conditions(tmp_path):
+    cfg = make_cfg(*QUICK, "eval.conditions=[fr_leg_0.3,payload_5kg]")
+    trainer = PPOTrainer(cfg, tmp_path)
+    metrics = trainer.evaluate()
+    for prefix in ("eval/", "eval/fr_leg_0.3/", "eval/payload_5kg/"):
+        assert {prefix + "survival", prefix + "forward_speed"} <= set(metrics)
+    locked = trainer.eval_env("fr_leg_0.3").transform[0]
+    expected = torch.tensor([[0.3 if leg == "FR" else 1.0 for leg in LEG_NAMES]])
+    assert torch.allclose(locked.joint_limit_scale, expected)
+    assert torch.allclose(
+        trainer.eval_env("payload_5kg").transform[0].trunk_mass_offset, 5.0 * torch.ones(2, 1)
+    )
+    assert trainer.eval_env() is trainer.eval_env(None)  # envs are built once and reused
+    trainer.logger.close()
+    with pytest.raises(ValueError, match="fr_leg_9"):
+        PPOTrainer(make_cfg(*QUICK, "eval.conditions=[fr_leg_9]"), tmp_path / "bad").evaluate()
+
+
+def test_embodiment_preset_spans_the_identified_ranges_from_the_start(tmp_path):
+    """Joint-limit scale and trunk mass are drawn from their full ranges at curriculum level
+    0.5 (the nuisance terms stay curriculum-scaled)."""
+    cfg = make_cfg("preset=embodiment", "logging.wandb_mode=disabled", "threads=1", "num_envs=64")
+    trainer = PPOTrainer(cfg, tmp_path)
+    trainer.env.reset()
+    rand = trainer.env.transform[0]
+    assert torch.allclose(rand.curriculum_level, torch.full_like(rand.curriculum_level, 0.5))
+    scales, mass = rand.joint_limit_scale, rand.trunk_mass_offset
+    constrained = scales[scales < 1.0]
+    assert constrained.min() < 0.25 and constrained.max() <= 0.5  # level 0.5 alone: [0.5, 0.75]
+    assert mass.max() > 4.0 and mass.min() < -1.5  # level 0.5 alone: [-1.5, 3.5]
+    assert rand.friction.min() >= 1.0 + 0.5 * (0.05 - 1.0) - 1e-6  # still curriculum-scaled
+    trainer.logger.close()
