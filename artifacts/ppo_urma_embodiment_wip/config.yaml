@@ -3,10 +3,10 @@ run_name: ppo_urma_embodiment
 num_envs: 1024
 steps_per_env: 24
 total_frames: 100000000
-max_minutes: 20
+max_minutes: 150
 threads: null
-resume: null
-init_from: artifacts/ppo_urma_nominal/policy.pt
+resume: artifacts/ppo_urma_embodiment_wip/checkpoints/latest.pt
+init_from: null
 env: {}
 randomization:
   curriculum:
@@ -46,7 +46,7 @@ eval:
   num_envs: 64
   steps: 1000
 checkpoint:
-  every: 5
+  every: 10
   keep_last: 3
 logging:
   project: embodyrl

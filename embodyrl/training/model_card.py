@@ -37,6 +37,56 @@ def _table(results: Mapping[str, Mapping[str, float]]) -> list[str]:
     return lines
 
 
+def lineage(state: Mapping[str, Any], max_depth: int = 10) -> list[dict[str, Any]]:
+    """This run and the runs it was started from (``init_from``), newest first: each with
+    its checkpoint, run name, counters and preset. A missing ancestor ends the chain with an
+    entry whose ``missing`` is True."""
+    import torch
+
+    chain: list[dict[str, Any]] = []
+    while True:
+        cfg, c = state.get("config", {}), state["counters"]
+        chain.append({"run_name": cfg.get("run_name", "?"), **{k: c[k] for k in LINEAGE_COUNTERS}})
+        parent = state.get("init_from") or cfg.get("init_from")
+        if not parent or len(chain) > max_depth:
+            return chain
+        if not Path(parent).is_file():
+            chain.append({"run_name": str(parent), "missing": True})
+            return chain
+        state = torch.load(parent, map_location="cpu", weights_only=False)
+        chain[-1]["init_from"] = str(parent)
+
+
+LINEAGE_COUNTERS = ("iteration", "frames", "wall_clock_s", "resumes")
+
+
+def _lineage_lines(chain: list[dict[str, Any]]) -> list[str]:
+    if len(chain) < 2:
+        return []
+    lines = [
+        "## Lineage (each run started from the weights of the next one down)",
+        "| run | started from | iterations | frames | wall-clock (min) | resumes |",
+        "|---|---|---|---|---|---|",
+    ]
+    for run in chain:
+        if run.get("missing"):
+            lines.append(f"| `{run['run_name']}` (not found) | | | | | |")
+            continue
+        lines.append(
+            f"| {run['run_name']} | `{run.get('init_from', '-')}` | {run['iteration']} | "
+            f"{run['frames']:,} | {run['wall_clock_s'] / 60:.1f} | {run['resumes']} |"
+        )
+    found = [r for r in chain if not r.get("missing")]
+    lines += [
+        "",
+        f"From scratch: {sum(r['frames'] for r in found):,} frames, "
+        f"{sum(r['wall_clock_s'] for r in found) / 60:.1f} min of training, "
+        f"{sum(r['resumes'] for r in found)} resumes.",
+        "",
+    ]
+    return lines
+
+
 def export_run(
     checkpoint: str | Path,
     out_dir: str | Path,
@@ -79,6 +129,7 @@ def export_run(
         f"- resumes: {c['resumes']}",
         f"- checkpoint: `policy.pt` ({size_mb:.1f} MB; `resume=` it to continue training)",
         "",
+        *_lineage_lines(lineage(state)),
         "## Evaluation (deterministic policy, one 20-s episode per env)",
         *_table(results),
         "",

@@ -102,6 +102,7 @@ class PPOTrainer:
         self.counters = {"iteration": 0, "frames": 0, "wall_clock_s": 0.0, "resumes": 0}
         self.checkpoints = CheckpointManager(self.run_dir / "checkpoints", cfg.checkpoint.keep_last)
         resume, init_from = cfg.get("resume"), cfg.get("init_from")
+        self.init_from = init_from  # the run's starting weights, kept across resumes
         if resume and init_from:
             raise ValueError("give either resume (continue a run) or init_from (new run), not both")
         if resume:
@@ -134,6 +135,7 @@ class PPOTrainer:
             "counters": dict(self.counters),
             "config": to_plain(self.cfg),
             "run_dir": str(self.run_dir),
+            "init_from": self.init_from,
         }
 
     def _restore(self, state: Mapping[str, Any]) -> None:
@@ -146,6 +148,7 @@ class PPOTrainer:
         set_rng_state(state["rng"])
         self.counters = dict(state["counters"])
         self.counters["resumes"] += 1
+        self.init_from = state.get("init_from")
 
     def _init_weights(self, state: Mapping[str, Any]) -> None:
         """Start a new run from another run's actor and critic (counters start at zero)."""

@@ -1,0 +1,60 @@
+"""Exporting a run: init_from keeps its ancestry across resumes and the model card shows it."""
+
+from __future__ import annotations
+
+import json
+
+import torch
+
+from embodyrl.training.checkpoint import load_checkpoint
+from embodyrl.training.model_card import export_run, lineage
+from embodyrl.training.ppo import PPOTrainer
+from tests.training.test_ppo_recipe import QUICK, make_cfg
+
+NO_EVAL = [*QUICK, "eval.every=0"]
+
+
+def test_init_from_starts_a_new_run_from_the_weights(tmp_path):
+    parent = PPOTrainer(make_cfg(*NO_EVAL), tmp_path / "parent")
+    parent.train()
+    parent_ckpt = tmp_path / "parent" / "checkpoints" / "latest.pt"
+    child = PPOTrainer(make_cfg(*NO_EVAL, f"init_from={parent_ckpt}"), tmp_path / "child")
+    for p, c in zip(parent.actor.parameters(), child.actor.parameters(), strict=True):
+        assert torch.equal(p, c)
+    assert child.counters["iteration"] == 0 and child.counters["frames"] == 0
+    child.logger.close()
+
+
+def test_lineage_survives_resume_and_reaches_the_model_card(tmp_path):
+    PPOTrainer(make_cfg(*NO_EVAL), tmp_path / "parent").train()
+    parent_ckpt = tmp_path / "parent" / "checkpoints" / "latest.pt"
+    PPOTrainer(make_cfg(*NO_EVAL, f"init_from={parent_ckpt}"), tmp_path / "child").train()
+    child_ckpt = tmp_path / "child" / "checkpoints" / "latest.pt"
+    resumed = PPOTrainer(
+        make_cfg(*NO_EVAL, f"resume={child_ckpt}", "total_frames=320"), tmp_path / "child"
+    )
+    resumed.train()
+    state = load_checkpoint(child_ckpt, weights_only=False)
+    assert state["init_from"] == str(parent_ckpt)  # the resume config had no init_from
+
+    chain = lineage(state)
+    assert [run.get("init_from") for run in chain] == [str(parent_ckpt), None]
+    assert [run["iteration"] for run in chain] == [5, 3] and chain[0]["resumes"] == 1
+
+    results = {"nominal": {"survival": 1.0, "tracking_xy": 0.8}}
+    card = export_run(child_ckpt, tmp_path / "export", results, {"nominal/survival": True})
+    text = card.read_text()
+    assert "## Lineage" in text and str(parent_ckpt) in text
+    assert "From scratch: 512 frames" in text and "1 resumes" in text
+    for name in ("policy.pt", "metrics.csv", "learning_curve.png"):
+        assert (tmp_path / "export" / name).is_file()
+    assert json.loads((tmp_path / "export" / "eval.json").read_text())["results"] == results
+
+
+def test_lineage_marks_a_missing_ancestor(tmp_path):
+    state = {
+        "config": {"run_name": "child", "init_from": str(tmp_path / "gone.pt")},
+        "counters": {"iteration": 2, "frames": 10, "wall_clock_s": 1.0, "resumes": 0},
+    }
+    chain = lineage(state)
+    assert chain[-1] == {"run_name": str(tmp_path / "gone.pt"), "missing": True}
