@@ -7,6 +7,8 @@ num_envs: 64
 num_steps: null           # default: one full episode (1000 steps)
 seed: 123
 export_dir: null          # write policy.pt, MODEL_CARD.md, eval.json, learning_curve.png here
+videos: []                # conditions to render as <export_dir or run dir>/<condition>.gif
+video_steps: 250          # control steps per video (5 s)
 notes: ""
 
 hydra:

@@ -47,6 +47,9 @@ eval:
   num_envs: 64
   steps: 1000
   conditions: []            # also evaluate these (embodyrl.eval.conditions), e.g. [fr_leg_0.3]
+  video: false              # log a GIF of one eval episode (headless MuJoCo rendering)
+  video_condition: null     # which eval env it shows (null: nominal)
+  video_steps: 250          # control steps (5 s), rendered every 2nd step
 
 checkpoint:
   every: 10

@@ -32,7 +32,7 @@ from typing import Any
 import numpy as np
 import torch
 
-__all__ = ["RunLogger", "WANDB_MODES"]
+__all__ = ["RunLogger", "WANDB_MODES", "write_gif"]
 
 WANDB_MODES = ("offline", "online", "disabled")
 
@@ -381,32 +381,10 @@ class RunLogger:
         return path
 
     def _write_gif(self, frames: Any, step: int, fps: int, key: str) -> Path:
-        from PIL import Image
-
-        if isinstance(frames, torch.Tensor):
-            frames = frames.detach().cpu().numpy()
-        frames = np.asarray(frames)
-        if frames.ndim != 4 or frames.shape[-1] not in (1, 3, 4) or frames.shape[0] == 0:
-            raise ValueError(f"frames must be [T, H, W, 3], got shape {frames.shape}")
-        if frames.dtype != np.uint8:
-            if np.issubdtype(frames.dtype, np.floating) and frames.max(initial=0) <= 1.0:
-                frames = frames * 255.0
-            frames = np.clip(frames, 0, 255).astype(np.uint8)
-        if frames.shape[-1] == 1:
-            frames = np.repeat(frames, 3, axis=-1)
-        frames = frames[..., :3]
         video_dir = self.run_dir / "videos"
         video_dir.mkdir(exist_ok=True)
         path = video_dir / f"{re.sub(r'[^A-Za-z0-9_.-]+', '_', key)}_{step:09d}.gif"
-        images = [Image.fromarray(f) for f in frames]
-        images[0].save(
-            path,
-            save_all=True,
-            append_images=images[1:],
-            duration=max(1, round(1000 / max(fps, 1))),
-            loop=0,
-        )
-        return path
+        return write_gif(frames, path, fps)
 
     # ------------------------------------------------------------------ lifetime
 
@@ -433,3 +411,31 @@ class RunLogger:
         f = getattr(self, "_file", None)
         if f is not None and not f.closed:
             f.close()
+
+
+def write_gif(frames: Any, path: str | os.PathLike, fps: int = 25) -> Path:
+    """Write ``frames`` ([T, H, W, C] with C in 1, 3, 4; uint8, or floats in [0, 1] or
+    [0, 255]) as a looping GIF with Pillow. Returns the path."""
+    from PIL import Image
+
+    if isinstance(frames, torch.Tensor):
+        frames = frames.detach().cpu().numpy()
+    frames = np.asarray(frames)
+    if frames.ndim != 4 or frames.shape[-1] not in (1, 3, 4) or frames.shape[0] == 0:
+        raise ValueError(f"frames must be [T, H, W, 3], got shape {frames.shape}")
+    if frames.dtype != np.uint8:
+        if np.issubdtype(frames.dtype, np.floating) and frames.max(initial=0) <= 1.0:
+            frames = frames * 255.0
+        frames = np.clip(frames, 0, 255).astype(np.uint8)
+    if frames.shape[-1] == 1:
+        frames = np.repeat(frames, 3, axis=-1)
+    images = [Image.fromarray(f) for f in frames[..., :3]]
+    path = Path(path)
+    images[0].save(
+        path,
+        save_all=True,
+        append_images=images[1:],
+        duration=max(1, round(1000 / max(fps, 1))),
+        loop=0,
+    )
+    return path

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 from tensordict.nn import TensorDictModuleBase
@@ -70,6 +71,31 @@ def evaluate_conditions(
         results[name] = evaluate_policy(env, policy, num_steps)
         env.close()
     return results
+
+
+def record_condition_videos(
+    policy: TensorDictModuleBase,
+    names: Sequence[str],
+    out_dir: str | Path,
+    *,
+    num_steps: int = 250,
+    seed: int = 123,
+    env_cfg: Mapping[str, Any] | None = None,
+) -> list[Path]:
+    """A GIF per named condition (``out_dir/<name>.gif``, real time, one env) of the
+    deterministic policy; needs headless OpenGL (see :mod:`embodyrl.eval.video`)."""
+    from embodyrl.eval.video import record_episode
+    from embodyrl.logging import write_gif
+
+    paths = []
+    for name in names:
+        env = make_condition_env(name, 1, seed, env_cfg)
+        frames = record_episode(env, policy, num_steps, every=2)
+        fps = round(1.0 / (2 * env.base_env.dt))
+        env.close()
+        Path(out_dir).mkdir(parents=True, exist_ok=True)
+        paths.append(write_gif(frames, Path(out_dir) / f"{name}.gif", fps=fps))
+    return paths
 
 
 def make_condition_env(

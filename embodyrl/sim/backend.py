@@ -79,3 +79,10 @@ class SimBackend(abc.ABC):
     @abc.abstractmethod
     def push(self, env_ids: torch.Tensor, delta_v: torch.Tensor) -> None:
         """Add a world-frame linear velocity kick [k, 3] (m/s) to the free base."""
+
+    # ------------------------------------------------------------ inspection
+    def env_model(self, env_id: int):
+        """A ``mujoco.MjModel`` with env ``env_id``'s current parameters (for rendering).
+
+        Backends without per-env ``MjModel`` objects may leave this unimplemented."""
+        raise NotImplementedError(f"{type(self).__name__} does not expose per-env MjModels")

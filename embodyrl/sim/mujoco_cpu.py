@@ -151,6 +151,11 @@ class MujocoCpuBackend(SimBackend):
         return self._unstable.clone()
 
     # ---------------------------------------------------------- embodiment
+    def env_model(self, env_id: int) -> mujoco.MjModel:
+        if not 0 <= int(env_id) < self.num_envs:
+            raise IndexError(f"env_id {env_id} is out of range for {self.num_envs} envs")
+        return self.models[int(env_id)]
+
     def set_trunk_mass(self, env_ids: torch.Tensor, mass: torch.Tensor) -> None:
         b = self._trunk
         for i, m in zip(_ids(env_ids), _np(mass).reshape(-1), strict=True):

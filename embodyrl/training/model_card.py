@@ -6,7 +6,7 @@ import csv
 import json
 import shutil
 import subprocess
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -93,6 +93,7 @@ def export_run(
     results: Mapping[str, Mapping[str, float]],
     verdicts: Mapping[str, bool],
     notes: str = "",
+    videos: Sequence[str | Path] = (),
 ) -> Path:
     """Copy the checkpoint, its metrics CSV and a learning-curve PNG to ``out_dir`` and write
     ``MODEL_CARD.md`` and ``eval.json`` beside them. Returns the card's path."""
@@ -139,6 +140,12 @@ def export_run(
     ]
     if curve is not None:
         lines += ["## Learning curve", "", "![learning curve](learning_curve.png)", ""]
+    if videos:
+        lines += ["## Videos (deterministic policy, 5 s, real time)", ""]
+        for video in map(Path, videos):
+            if video.parent.resolve() != out.resolve():
+                shutil.copyfile(video, out / video.name)
+            lines += [f"{video.stem}: ![{video.stem}]({video.name})", ""]
     lines += ["## Config", "", "```yaml", yaml.safe_dump(state["config"], sort_keys=False), "```"]
     card = out / "MODEL_CARD.md"
     card.write_text("\n".join(lines))

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import signal
 import time
+import warnings
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -27,6 +28,7 @@ from tqdm import tqdm
 from embodyrl.config_utils import dataclass_from_dict, to_plain
 from embodyrl.eval.conditions import make_condition_env
 from embodyrl.eval.locomotion import evaluate_policy
+from embodyrl.eval.video import record_episode
 from embodyrl.logging import RunLogger
 from embodyrl.modules import URMAConfig, make_urma_actor, make_urma_critic
 from embodyrl.training.autocast import Autocast, resolve_bf16
@@ -209,6 +211,8 @@ class PPOTrainer:
                 it = self.counters["iteration"]
                 if cfg.eval.every and it % cfg.eval.every == 0:
                     metrics.update(self.evaluate())
+                    if cfg.eval.get("video"):
+                        self.log_video(it)
                 self._log(metrics)
                 bar.update(data.numel())
                 bar.set_postfix(
@@ -286,6 +290,19 @@ class PPOTrainer:
                 env = make_condition_env(condition, ev.num_envs, seed, self.cfg.env)
             self._eval_envs[condition] = env
         return self._eval_envs[condition]
+
+    def log_video(self, step: int) -> Path | None:
+        """A GIF of the deterministic policy on env 0 of the ``eval.video_condition`` eval env
+        (nominal when null), logged to W&B and ``videos/``. Never stops training: a missing
+        OpenGL backend becomes a warning."""
+        ev = self.cfg.eval
+        env = self.eval_env(ev.get("video_condition"))
+        try:
+            frames = record_episode(env, self.actor, ev.get("video_steps", 250), every=2)
+        except RuntimeError as e:
+            warnings.warn(f"no evaluation video at iteration {step}: {e}", stacklevel=2)
+            return None
+        return self.logger.log_video(frames, step, fps=round(1.0 / (2 * env.base_env.dt)))
 
     def evaluate(self) -> dict[str, float]:
         """Deterministic policy, one full episode per eval env: the nominal robot

@@ -199,6 +199,20 @@ def build_mjcf(kp: float = C.KP, kd: float = C.KD, keyframe: bool = True) -> mjc
 
     wb = root.worldbody
     wb.add("light", name="sun", type="directional", pos=(0, 0, 3), dir=(0, 0, -1))
+    # A 0.5 m checker (visual only) so that motion reads in rendered videos.
+    grid = root.asset.add(
+        "texture",
+        name="grid",
+        type="2d",
+        builtin="checker",
+        width=64,
+        height=64,
+        rgb1=_RGBA_FLOOR[:3],
+        rgb2=tuple(0.8 * c for c in _RGBA_FLOOR[:3]),
+    )
+    grid_material = root.asset.add(
+        "material", name="grid", texture=grid, texrepeat=(1, 1), texuniform=True
+    )
     floor = wb.add(
         "geom",
         name="floor",
@@ -209,7 +223,7 @@ def build_mjcf(kp: float = C.KP, kd: float = C.KD, keyframe: bool = True) -> mjc
         conaffinity=FLOOR_CONAFFINITY,
         condim=3,
         priority=1,
-        rgba=_RGBA_FLOOR,
+        material=grid_material,
     )
 
     trunk = wb.add("body", name="trunk", pos=(0.0, 0.0, C.STANDING_HEIGHT))

@@ -1,0 +1,78 @@
+"""Render an evaluation episode of one env to frames (headless), for GIFs and W&B.
+
+MuJoCo picks its OpenGL backend when it is first imported. ``import embodyrl`` chooses OSMesa
+when its library is installed and ``MUJOCO_GL`` is unset; elsewhere set ``MUJOCO_GL=egl`` (or
+``osmesa``) before anything imports mujoco.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import torch
+from tensordict.nn import TensorDictModuleBase
+from torchrl.envs import EnvBase
+from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+from embodyrl.eval.locomotion import base_go2
+
+
+def _camera(model: mujoco.MjModel, distance: float) -> mujoco.MjvCamera:
+    """A camera that follows the trunk from the front-left, slightly above."""
+    cam = mujoco.MjvCamera()
+    cam.type = mujoco.mjtCamera.mjCAMERA_TRACKING
+    cam.trackbodyid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "trunk")
+    cam.distance, cam.azimuth, cam.elevation = distance, 135.0, -20.0
+    return cam
+
+
+@torch.no_grad()
+def record_episode(
+    env: EnvBase,
+    policy: TensorDictModuleBase,
+    num_steps: int = 250,
+    env_index: int = 0,
+    every: int = 2,
+    width: int = 320,
+    height: int = 240,
+    distance: float = 1.4,
+) -> np.ndarray:
+    """Run ``policy`` deterministically on ``env`` from a reset for ``num_steps`` control
+    steps and render env ``env_index`` every ``every`` steps: uint8 ``[T, height, width, 3]``.
+
+    Rendering uses env ``env_index``'s own model, so its embodiment (payload, joint ranges) is
+    the one simulated. Raises ``RuntimeError`` when no OpenGL context can be made.
+    """
+    if num_steps < 1 or every < 1:
+        raise ValueError(f"num_steps={num_steps} and every={every} must be >= 1")
+    go2 = base_go2(env)
+    if not 0 <= env_index < go2.num_envs:
+        raise IndexError(f"env_index {env_index} is out of range for {go2.num_envs} envs")
+    model = go2.sim.env_model(env_index)
+    data = mujoco.MjData(model)
+    try:
+        renderer = mujoco.Renderer(model, height, width)
+    except Exception as e:  # no display / no EGL / no OSMesa
+        raise RuntimeError(
+            "could not create an OpenGL context for rendering; on a headless machine set "
+            f"MUJOCO_GL=egl or MUJOCO_GL=osmesa before importing mujoco ({e})"
+        ) from e
+    camera = _camera(model, distance)
+    frames = []
+    try:
+        td = env.reset()
+        with set_exploration_type(ExplorationType.DETERMINISTIC):
+            for step in range(num_steps):
+                if step % every == 0:
+                    data.qpos[:] = go2.sim.qpos[env_index].double().numpy()
+                    mujoco.mj_forward(model, data)
+                    renderer.update_scene(data, camera)
+                    frames.append(renderer.render().copy())
+                td = policy(td)
+                _, td = env.step_and_maybe_reset(td)
+    finally:
+        renderer.close()
+    return np.stack(frames)
+
+
+__all__ = ["record_episode"]

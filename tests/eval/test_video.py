@@ -1,0 +1,109 @@
+"""Evaluation videos: frames follow the chosen env's state, GIFs and model cards get written,
+and a missing OpenGL backend is a clear error (training only warns)."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pytest
+import torch
+from PIL import Image
+
+from embodyrl.eval import video as video_mod
+from embodyrl.eval.conditions import make_condition_env, record_condition_videos
+from embodyrl.eval.video import record_episode
+from embodyrl.modules import URMAConfig, make_urma_actor
+from embodyrl.training.env_factory import make_env
+from tests.training.test_ppo_recipe import QUICK, make_cfg
+
+SMALL = URMAConfig(latent_dim=8, mask_dim=4, core_sizes=(16,), decoder_hidden=8, critic_sizes=(16,))
+
+
+class FakeRenderer:
+    """Stands in for mujoco.Renderer: an 'image' whose pixels hold the trunk's x, y, z."""
+
+    def __init__(self, model, height, width):
+        self.shape = (height, width)
+
+    def update_scene(self, data, camera):
+        self.pos = np.array(data.qpos[:3])
+
+    def render(self):
+        img = np.zeros((*self.shape, 3), np.float32)
+        img[...] = self.pos
+        return img
+
+    def close(self):
+        pass
+
+
+@pytest.fixture
+def fake_renderer(monkeypatch):
+    monkeypatch.setattr(video_mod.mujoco, "Renderer", FakeRenderer)
+
+
+def policy_for(env):
+    torch.manual_seed(0)
+    return make_urma_actor(SMALL, spec=env.action_spec)
+
+
+def test_frames_follow_the_chosen_env(fake_renderer):
+    env = make_env(3, seed=0)
+    frames = record_episode(
+        env, policy_for(env), num_steps=9, env_index=2, every=2, width=4, height=3
+    )
+    assert frames.shape == (5, 3, 4, 3)  # steps 0, 2, 4, 6, 8
+    heights = frames[:, 0, 0, 2]
+    assert abs(heights[0] - 0.28) < 0.05  # starts standing
+    assert not np.allclose(frames[0], frames[-1])  # the robot moved
+    with pytest.raises(IndexError, match="env_index 3"):
+        record_episode(env, policy_for(env), num_steps=2, env_index=3)
+    with pytest.raises(ValueError, match="every=0"):
+        record_episode(env, policy_for(env), num_steps=2, every=0)
+
+
+def test_condition_videos_are_gifs(fake_renderer, tmp_path):
+    env = make_condition_env("payload_5kg", 1, seed=0)
+    paths = record_condition_videos(policy_for(env), ["payload_5kg"], tmp_path, num_steps=6)
+    assert paths == [tmp_path / "payload_5kg.gif"]
+    with Image.open(paths[0]) as gif:
+        assert gif.n_frames == 3 and gif.info["duration"] == 40  # every 2nd step of 20 ms
+
+
+def test_no_gl_is_a_clear_error(monkeypatch):
+    def no_context(*args, **kwargs):
+        raise mujoco.FatalError("gladLoadGL error")
+
+    monkeypatch.setattr(video_mod.mujoco, "Renderer", no_context)
+    env = make_env(1, seed=0)
+    with pytest.raises(RuntimeError, match="MUJOCO_GL=egl"):
+        record_episode(env, policy_for(env), num_steps=2)
+
+
+def test_training_logs_a_video_or_warns(tmp_path, monkeypatch):
+    from embodyrl.training.ppo import PPOTrainer
+
+    monkeypatch.setattr(video_mod.mujoco, "Renderer", FakeRenderer)
+    trainer = PPOTrainer(make_cfg(*QUICK, "eval.video=true", "eval.video_steps=4"), tmp_path)
+    trainer.train()  # eval.every=2 in the smoke preset: one video at iteration 2
+    assert sorted(p.name for p in (tmp_path / "videos").iterdir()) == ["eval_video_000000002.gif"]
+
+    def no_context(*args, **kwargs):
+        raise mujoco.FatalError("no display")
+
+    monkeypatch.setattr(video_mod.mujoco, "Renderer", no_context)
+    trainer = PPOTrainer(make_cfg(*QUICK, "eval.video=true"), tmp_path / "nogl")
+    with pytest.warns(UserWarning, match="no evaluation video at iteration 7"):
+        assert trainer.log_video(7) is None
+    trainer.logger.close()
+
+
+def test_real_headless_render():
+    """The real renderer (OSMesa or EGL): the robot is in the picture, on the checker floor."""
+    env = make_env(1, seed=0)
+    try:
+        frames = record_episode(env, policy_for(env), num_steps=1, width=64, height=48)
+    except RuntimeError as e:
+        pytest.skip(f"no headless OpenGL on this machine: {e}")
+    assert frames.shape == (1, 48, 64, 3) and frames.dtype == np.uint8
+    assert frames.std() > 10  # not a blank image
