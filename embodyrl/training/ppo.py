@@ -40,6 +40,7 @@ from embodyrl.training.checkpoint import (
 )
 from embodyrl.training.env_factory import make_env
 from embodyrl.training.lr_schedule import LearningRateSchedule
+from embodyrl.training.model_card import git_commit
 
 LOSS_KEYS = ("loss_objective", "loss_critic", "loss_entropy")
 
@@ -105,6 +106,7 @@ class PPOTrainer:
         self.checkpoints = CheckpointManager(self.run_dir / "checkpoints", cfg.checkpoint.keep_last)
         resume, init_from = cfg.get("resume"), cfg.get("init_from")
         self.init_from = init_from  # the run's starting weights, kept across resumes
+        self.commits = [git_commit()]  # the code of each training segment (one per resume)
         if resume and init_from:
             raise ValueError("give either resume (continue a run) or init_from (new run), not both")
         if resume:
@@ -138,6 +140,7 @@ class PPOTrainer:
             "config": to_plain(self.cfg),
             "run_dir": str(self.run_dir),
             "init_from": self.init_from,
+            "commits": list(self.commits),
         }
 
     def _restore(self, state: Mapping[str, Any]) -> None:
@@ -151,6 +154,7 @@ class PPOTrainer:
         self.counters = dict(state["counters"])
         self.counters["resumes"] += 1
         self.init_from = state.get("init_from")
+        self.commits = [*state.get("commits", []), *self.commits]
 
     def _init_weights(self, state: Mapping[str, Any]) -> None:
         """Start a new run from another run's actor and critic (counters start at zero)."""
@@ -189,6 +193,7 @@ class PPOTrainer:
         collector = self._collector()
         bar = tqdm(total=cfg.total_frames, initial=self.counters["frames"], unit="frame")
         metrics: dict[str, float] = {}
+        unlogged: dict[str, float] | None = None  # an iteration counted but not yet logged
         try:
             t_collect = time.perf_counter()
             for data in collector:
@@ -196,11 +201,6 @@ class PPOTrainer:
                 t_learn = time.perf_counter()
                 learn_metrics = self._learn(data)
                 learn_s = time.perf_counter() - t_learn
-                self.counters["iteration"] += 1
-                self.counters["frames"] += data.numel()
-                self.counters["wall_clock_s"] = wall0 + time.perf_counter() - start
-                progress = self.counters["frames"] / cfg.total_frames
-                self.schedule.after_iteration(progress)
                 metrics = {
                     **learn_metrics,
                     **batch_metrics(data, self.env.base_env),
@@ -208,12 +208,19 @@ class PPOTrainer:
                     "perf/learn_fps": data.numel() / learn_s,
                     "perf/fps": data.numel() / (collect_s + learn_s),
                 }
+                self.counters["iteration"] += 1
+                unlogged = metrics
+                self.counters["frames"] += data.numel()
+                self.counters["wall_clock_s"] = wall0 + time.perf_counter() - start
+                progress = self.counters["frames"] / cfg.total_frames
+                self.schedule.after_iteration(progress)
                 it = self.counters["iteration"]
                 if cfg.eval.every and it % cfg.eval.every == 0:
                     metrics.update(self.evaluate())
                     if cfg.eval.get("video"):
                         self.log_video(it)
                 self._log(metrics)
+                unlogged = None
                 bar.update(data.numel())
                 bar.set_postfix(
                     it=it,
@@ -232,6 +239,8 @@ class PPOTrainer:
             signal.signal(signal.SIGTERM, previous)
             collector.shutdown()
             bar.close()
+            if unlogged is not None:  # interrupted mid-iteration (e.g. during evaluation)
+                self._log(unlogged)
             self.save()
             self.logger.close()
         return metrics

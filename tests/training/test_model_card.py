@@ -36,6 +36,7 @@ def test_lineage_survives_resume_and_reaches_the_model_card(tmp_path):
     resumed.train()
     state = load_checkpoint(child_ckpt, weights_only=False)
     assert state["init_from"] == str(parent_ckpt)  # the resume config had no init_from
+    assert len(state["commits"]) == 2  # one per training segment
 
     chain = lineage(state)
     assert [run.get("init_from") for run in chain] == [str(parent_ckpt), None]
@@ -45,6 +46,7 @@ def test_lineage_survives_resume_and_reaches_the_model_card(tmp_path):
     card = export_run(child_ckpt, tmp_path / "export", results, {"nominal/survival": True})
     text = card.read_text()
     assert "## Lineage" in text and str(parent_ckpt) in text
+    assert "trained at commit" in text and "exported at commit" in text
     assert "From scratch: 512 frames" in text and "1 resumes" in text
     for name in ("policy.pt", "metrics.csv", "learning_curve.png"):
         assert (tmp_path / "export" / name).is_file()

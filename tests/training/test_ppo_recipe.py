@@ -366,3 +366,20 @@ def test_embodiment_preset_spans_the_identified_ranges_from_the_start(tmp_path):
     assert mass.max() > 4.0 and mass.min() < -1.5  # level 0.5 alone: [-1.5, 3.5]
     assert rand.friction.min() >= 1.0 + 0.5 * (0.05 - 1.0) - 1e-6  # still curriculum-scaled
     trainer.logger.close()
+
+
+def test_interrupt_during_evaluation_still_logs_the_iteration(tmp_path, monkeypatch):
+    """Ctrl-C while an iteration is being evaluated: the checkpoint counts that iteration, so
+    its training metrics must be in the CSV too (a resume keeps rows up to the checkpoint)."""
+
+    def interrupted_eval(self):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(PPOTrainer, "evaluate", interrupted_eval)
+    trainer = PPOTrainer(make_cfg(*QUICK, "eval.every=2", "checkpoint.every=100"), tmp_path)
+    trainer.train()
+    state = load_checkpoint(tmp_path / "checkpoints" / "latest.pt", weights_only=False)
+    assert state["counters"]["iteration"] == 2
+    header, rows = read_csv(tmp_path)
+    assert steps_of(rows) == [1, 2]
+    assert rows[-1]["loss/loss_critic"] != "" and rows[-1].get("eval/return", "") == ""
