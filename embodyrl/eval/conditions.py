@@ -84,17 +84,18 @@ def record_condition_videos(
 ) -> list[Path]:
     """A GIF per named condition (``out_dir/<name>.gif``, real time, one env) of the
     deterministic policy; needs headless OpenGL (see :mod:`embodyrl.eval.video`)."""
-    from embodyrl.eval.video import record_episode
+    from embodyrl.eval.video import playback_fps, record_episode
     from embodyrl.logging import write_gif
 
+    out = Path(out_dir)
+    if names:
+        out.mkdir(parents=True, exist_ok=True)
     paths = []
     for name in names:
         env = make_condition_env(name, 1, seed, env_cfg)
         frames = record_episode(env, policy, num_steps, every=2)
-        fps = round(1.0 / (2 * env.base_env.dt))
+        paths.append(write_gif(frames, out / f"{name}.gif", fps=playback_fps(env, every=2)))
         env.close()
-        Path(out_dir).mkdir(parents=True, exist_ok=True)
-        paths.append(write_gif(frames, Path(out_dir) / f"{name}.gif", fps=fps))
     return paths
 
 

@@ -17,6 +17,11 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 from embodyrl.eval.locomotion import base_go2
 
 
+def playback_fps(env: EnvBase, every: int) -> int:
+    """Frames per second that play ``record_episode(env, ..., every=every)`` in real time."""
+    return max(1, round(1.0 / (every * base_go2(env).dt)))
+
+
 def _camera(model: mujoco.MjModel, distance: float) -> mujoco.MjvCamera:
     """A camera that follows the trunk from the front-left, slightly above."""
     cam = mujoco.MjvCamera()
@@ -75,4 +80,4 @@ def record_episode(
     return np.stack(frames)
 
 
-__all__ = ["record_episode"]
+__all__ = ["playback_fps", "record_episode"]

@@ -238,7 +238,7 @@ class URMACritic(nn.Module):
         privileged: torch.Tensor,
     ) -> torch.Tensor:
         unique = UniqueRows(joint_description, row_dims=2)
-        latent = self.description_encoder(unique.rows)
+        latent = self.description_encoder.net(unique.rows)  # rows are distinct: no regrouping
         mask = unique.expand(self.joint_encoder.mask(latent))
         feature, _ = self.joint_encoder.aggregate(mask, joint_state)
         x = torch.cat([feature, body_state, body_description, privileged], dim=-1)

@@ -37,10 +37,13 @@ def _table(results: Mapping[str, Mapping[str, float]]) -> list[str]:
     return lines
 
 
+LINEAGE_COUNTERS = ("iteration", "frames", "wall_clock_s", "resumes")
+
+
 def lineage(state: Mapping[str, Any], max_depth: int = 10) -> list[dict[str, Any]]:
     """This run and the runs it was started from (``init_from``), newest first: each with
-    its checkpoint, run name, counters and preset. A missing ancestor ends the chain with an
-    entry whose ``missing`` is True."""
+    its run name, the checkpoint it started from and its ``LINEAGE_COUNTERS``. A missing
+    ancestor ends the chain with an entry whose ``missing`` is True."""
     import torch
 
     chain: list[dict[str, Any]] = []
@@ -55,9 +58,6 @@ def lineage(state: Mapping[str, Any], max_depth: int = 10) -> list[dict[str, Any
             return chain
         state = torch.load(parent, map_location="cpu", weights_only=False)
         chain[-1]["init_from"] = str(parent)
-
-
-LINEAGE_COUNTERS = ("iteration", "frames", "wall_clock_s", "resumes")
 
 
 def _lineage_lines(chain: list[dict[str, Any]]) -> list[str]:

@@ -28,7 +28,7 @@ from tqdm import tqdm
 from embodyrl.config_utils import dataclass_from_dict, to_plain
 from embodyrl.eval.conditions import make_condition_env
 from embodyrl.eval.locomotion import evaluate_policy
-from embodyrl.eval.video import record_episode
+from embodyrl.eval.video import playback_fps, record_episode
 from embodyrl.logging import RunLogger
 from embodyrl.modules import URMAConfig, make_urma_actor, make_urma_critic
 from embodyrl.training.autocast import Autocast, resolve_bf16
@@ -311,7 +311,7 @@ class PPOTrainer:
         except RuntimeError as e:
             warnings.warn(f"no evaluation video at iteration {step}: {e}", stacklevel=2)
             return None
-        return self.logger.log_video(frames, step, fps=round(1.0 / (2 * env.base_env.dt)))
+        return self.logger.log_video(frames, step, fps=playback_fps(env, every=2))
 
     def evaluate(self) -> dict[str, float]:
         """Deterministic policy, one full episode per eval env: the nominal robot
