@@ -15,8 +15,8 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
 from embodyrl.eval.conditions import check_criteria, evaluate_conditions, record_condition_videos
-from embodyrl.training.model_card import export_run
-from embodyrl.training.policy_io import load_policy
+from embodyrl.modules.loading import load_policy
+from embodyrl.reports.model_card import export_run
 
 
 @hydra.main(config_path="../configs", config_name="evaluate_locomotion", version_base="1.3")

@@ -16,7 +16,7 @@ from tensordict.nn import TensorDictModuleBase
 from embodyrl.config_utils import to_plain
 from embodyrl.embodiment import fixed_embodiment
 from embodyrl.eval.locomotion import evaluate_policy
-from embodyrl.training.env_factory import make_env
+from embodyrl.tasks.factory import make_env
 
 
 @dataclass

@@ -1,1 +1,1 @@
-"""Training utilities: checkpoints (``embodyrl.training.checkpoint``) and training loops."""
+"""Training utilities: checkpoints (``embodyrl.checkpoint``) and training loops."""

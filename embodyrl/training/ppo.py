@@ -25,22 +25,22 @@ from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 from tqdm import tqdm
 
+from embodyrl.checkpoint import (
+    CheckpointManager,
+    load_checkpoint,
+    rng_state,
+    set_rng_state,
+)
 from embodyrl.config_utils import dataclass_from_dict, to_plain
 from embodyrl.eval.conditions import make_condition_env
 from embodyrl.eval.locomotion import evaluate_policy
 from embodyrl.eval.video import playback_fps, record_episode
 from embodyrl.logging import RunLogger
 from embodyrl.modules import URMAConfig, make_urma_actor, make_urma_critic
+from embodyrl.provenance import git_commit
+from embodyrl.tasks.factory import make_env
 from embodyrl.training.autocast import Autocast, resolve_bf16
-from embodyrl.training.checkpoint import (
-    CheckpointManager,
-    load_checkpoint,
-    rng_state,
-    set_rng_state,
-)
-from embodyrl.training.env_factory import make_env
 from embodyrl.training.lr_schedule import LearningRateSchedule
-from embodyrl.training.model_card import git_commit
 
 LOSS_KEYS = ("loss_objective", "loss_critic", "loss_entropy")
 

@@ -16,6 +16,7 @@ from tensordict import TensorDict
 from torchrl.envs import TransformedEnv
 from torchrl.envs.utils import check_env_specs, step_mdp
 
+from embodyrl.checkpoint import load_checkpoint, save_checkpoint
 from embodyrl.embodiment import (
     EmbodimentRandomization,
     PushTerm,
@@ -28,7 +29,6 @@ from embodyrl.embodiment.terms import STATE_TERMS
 from embodyrl.envs import Go2Env, Go2EnvConfig
 from embodyrl.envs.kinematics import from_roll_pitch_yaw
 from embodyrl.robots.go2 import constants as go2
-from embodyrl.training.checkpoint import load_checkpoint, save_checkpoint
 
 FIELDS = ("trunk_mass", "joint_range", "nominal", "torque_limit", "kp", "kd", "friction", "gravity")
 ALL_ON = {"joint_limit_scale": {"prob": 1.0}}

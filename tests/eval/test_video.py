@@ -13,7 +13,7 @@ from embodyrl.eval import video as video_mod
 from embodyrl.eval.conditions import make_condition_env, record_condition_videos
 from embodyrl.eval.video import record_episode
 from embodyrl.modules import URMAConfig, make_urma_actor
-from embodyrl.training.env_factory import make_env
+from embodyrl.tasks.factory import make_env
 from tests.training.test_ppo_recipe import QUICK, make_cfg
 
 SMALL = URMAConfig(latent_dim=8, mask_dim=4, core_sizes=(16,), decoder_hidden=8, critic_sizes=(16,))

@@ -14,9 +14,9 @@ import pytest
 import torch
 from hydra import compose, initialize_config_dir
 
+from embodyrl.checkpoint import load_checkpoint
 from embodyrl.robots.go2.constants import LEG_NAMES
 from embodyrl.training import ppo as ppo_mod
-from embodyrl.training.checkpoint import load_checkpoint
 from embodyrl.training.ppo import LOSS_KEYS, PPOTrainer, run_dir_for_resume
 
 REPO = Path(__file__).resolve().parents[2]

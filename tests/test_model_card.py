@@ -6,8 +6,9 @@ import json
 
 import torch
 
-from embodyrl.training.checkpoint import load_checkpoint
-from embodyrl.training.model_card import export_run, lineage
+from embodyrl.checkpoint import load_checkpoint
+from embodyrl.provenance import lineage
+from embodyrl.reports.model_card import export_run
 from embodyrl.training.ppo import PPOTrainer
 from tests.training.test_ppo_recipe import QUICK, make_cfg
 

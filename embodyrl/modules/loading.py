@@ -6,9 +6,9 @@ from pathlib import Path
 
 from torchrl.modules import ProbabilisticActor
 
+from embodyrl.checkpoint import load_checkpoint
 from embodyrl.config_utils import dataclass_from_dict
 from embodyrl.modules import URMAConfig, make_urma_actor
-from embodyrl.training.checkpoint import load_checkpoint
 
 
 def load_policy(checkpoint: str | Path) -> tuple[ProbabilisticActor, dict]:

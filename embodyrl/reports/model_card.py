@@ -5,7 +5,6 @@ from __future__ import annotations
 import csv
 import json
 import shutil
-import subprocess
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -13,20 +12,9 @@ from typing import Any
 import yaml
 
 from embodyrl.eval.plots import plot_learning_curves
+from embodyrl.provenance import git_commit, lineage
 
 CURVE_KEYS = ("eval/return", "eval/tracking_xy", "train/episode_return", "train/tracking_xy")
-
-
-def git_commit() -> str:
-    """The current commit hash (with ``-dirty`` when the tree has changes), or ``unknown``."""
-    try:
-        sha = subprocess.run(
-            ["git", "rev-parse", "HEAD"], capture_output=True, text=True, check=True
-        ).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain"], capture_output=True, text=True)
-        return sha + ("-dirty" if dirty.stdout.strip() else "")
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown"
 
 
 def _table(results: Mapping[str, Mapping[str, float]]) -> list[str]:
@@ -35,29 +23,6 @@ def _table(results: Mapping[str, Mapping[str, float]]) -> list[str]:
     for name, row in results.items():
         lines.append(f"| {name} | " + " | ".join(f"{row[m]:.3f}" for m in metrics) + " |")
     return lines
-
-
-LINEAGE_COUNTERS = ("iteration", "frames", "wall_clock_s", "resumes")
-
-
-def lineage(state: Mapping[str, Any], max_depth: int = 10) -> list[dict[str, Any]]:
-    """This run and the runs it was started from (``init_from``), newest first: each with
-    its run name, the checkpoint it started from and its ``LINEAGE_COUNTERS``. A missing
-    ancestor ends the chain with an entry whose ``missing`` is True."""
-    import torch
-
-    chain: list[dict[str, Any]] = []
-    while True:
-        cfg, c = state.get("config", {}), state["counters"]
-        chain.append({"run_name": cfg.get("run_name", "?"), **{k: c[k] for k in LINEAGE_COUNTERS}})
-        parent = state.get("init_from") or cfg.get("init_from")
-        if not parent or len(chain) > max_depth:
-            return chain
-        if not Path(parent).is_file():
-            chain.append({"run_name": str(parent), "missing": True})
-            return chain
-        state = torch.load(parent, map_location="cpu", weights_only=False)
-        chain[-1]["init_from"] = str(parent)
 
 
 def _lineage_lines(chain: list[dict[str, Any]]) -> list[str]:

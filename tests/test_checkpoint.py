@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 import torch
 
-from embodyrl.training import checkpoint as ckpt_mod
-from embodyrl.training.checkpoint import (
+from embodyrl import checkpoint as ckpt_mod
+from embodyrl.checkpoint import (
     CheckpointManager,
     load_checkpoint,
     rng_state,

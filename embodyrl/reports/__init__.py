@@ -1,0 +1,1 @@
+"""Reports rendered from result files: model cards and results tables."""

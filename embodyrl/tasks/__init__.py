@@ -1,0 +1,1 @@
+"""Task setups shared by training and evaluation: env factory, conditions, evaluation band."""
