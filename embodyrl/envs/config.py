@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from embodyrl.envs.checks import check_bool, check_number
 from embodyrl.robots.go2 import constants as go2
 
 
@@ -42,12 +43,15 @@ class RewardConfig:
             "action_rate": -0.01,
             "torques": -2e-4,
             "roll_pitch_rate": -0.05,
+            "hardware_joint_speed": 0.0,
         }
     )
     tracking_sigma: float = 0.25
     base_height_target: float = 0.28
     air_time_target: float = 0.5
     soft_limit_fraction: float = 0.9
+    hardware_speed_limit: float = go2.HARDWARE_VELOCITY_LIMIT  # rad/s, the paper's failure rule
+    hardware_speed_soft: float = 0.8  # hardware_joint_speed penalises |qdot| above soft * limit
     clip_at_zero: bool = True  # clip the total reward at >= 0, as the URMA works do
 
 
@@ -63,6 +67,31 @@ class ObservationScales:
 
 
 @dataclass
+class SensorNoiseConfig:
+    """Gaussian noise on the policy's proprioception, std in physical units (off by default).
+
+    Defaults (reasoning in docs/env.md): joint encoders 0.01 rad, joint velocity (finite
+    differences of the encoder) 0.5 rad/s, IMU gyro 0.1 rad/s, projected gravity (IMU
+    attitude estimate) 0.03 per component (about 1.7 degrees).
+    """
+
+    enabled: bool = False
+    joint_pos: float = 0.01  # rad
+    joint_vel: float = 0.5  # rad/s
+    ang_vel: float = 0.1  # rad/s
+    gravity: float = 0.03  # unit-vector components
+
+    def __post_init__(self) -> None:
+        check_bool("sensor_noise.enabled", self.enabled)
+        for name, high in NOISE_STD_BOUNDS.items():
+            check_number(f"sensor_noise.{name}", getattr(self, name), 0.0, high)
+
+
+#: Largest accepted noise std per signal: far beyond any working sensor, below nonsense.
+NOISE_STD_BOUNDS = {"joint_pos": 0.5, "joint_vel": 20.0, "ang_vel": 5.0, "gravity": 0.5}
+
+
+@dataclass
 class Go2EnvConfig:
     """Everything that defines the task apart from the embodiment."""
 
@@ -74,6 +103,14 @@ class Go2EnvConfig:
     fall_tilt_cos: float = 0.5  # fall when the trunk's up axis is tilted past 60 degrees
     fall_height: float = 0.12  # ... or the trunk sinks below this height (m)
     init_height_clearance: float = 0.01  # feet start this far above the floor (m)
+    terminate_above_joint_speed: float | None = None  # rad/s; None: no speed termination
     commands: CommandConfig = field(default_factory=CommandConfig)
     rewards: RewardConfig = field(default_factory=RewardConfig)
     obs_scales: ObservationScales = field(default_factory=ObservationScales)
+    sensor_noise: SensorNoiseConfig = field(default_factory=SensorNoiseConfig)
+
+    def __post_init__(self) -> None:
+        if self.terminate_above_joint_speed is not None:
+            check_number(
+                "terminate_above_joint_speed", self.terminate_above_joint_speed, 0.0, low_open=True
+            )

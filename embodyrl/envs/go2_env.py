@@ -27,6 +27,7 @@ from embodyrl.embodiment.params import Embodiment
 from embodyrl.envs.commands import CommandSampler
 from embodyrl.envs.config import Go2EnvConfig
 from embodyrl.envs.kinematics import from_roll_pitch_yaw, rotate_inverse
+from embodyrl.envs.noise import SensorNoise
 from embodyrl.envs.rewards import StepState, check_reward_config, compute_rewards
 from embodyrl.robots.go2 import build_model
 from embodyrl.robots.go2 import constants as go2
@@ -102,6 +103,7 @@ class Go2Env(EnvBase):
         self._description: tuple[torch.Tensor, torch.Tensor] | None = None
         self._command_scale = torch.tensor(cfg.obs_scales.command, dtype=torch.float32)
         self._rng = torch.Generator()
+        self._noise = SensorNoise(cfg.sensor_noise, j)
         self._make_specs()
         self.set_seed(seed if seed is not None else int(torch.randint(0, 2**31 - 1, ()).item()))
         self._write_embodiment(torch.arange(n), _EMBODIMENT_FIELDS)
@@ -232,6 +234,32 @@ class Go2Env(EnvBase):
             "projected_gravity": rotate_inverse(quat, _GRAVITY_DIR.expand(self.num_envs, 3)),
         }
 
+    def physics_state(self) -> TensorDict:
+        """Noise-free truth of every env now, in physical units (batch [N]).
+
+        ``base_pos`` [N, 3] world (m), ``base_quat`` [N, 4] (w, x, y, z), ``base_lin_vel``
+        [N, 3] world (m/s), ``base_lin_vel_body`` [N, 3], ``base_ang_vel`` [N, 3] body frame
+        (rad/s), ``joint_pos``/``joint_vel`` [N, J] (rad, rad/s), ``joint_torque`` [N, J]
+        (N m, the last substep's actuator force; 0 right after a reset), ``height`` [N, 1] (m).
+        After an auto-reset the values are the new episode's.
+        """
+        qpos, qvel = self.sim.qpos, self.sim.qvel
+        quat = qpos[:, 3:7]
+        return TensorDict(
+            {
+                "base_pos": qpos[:, :3],
+                "base_quat": quat,
+                "base_lin_vel": qvel[:, :3],
+                "base_lin_vel_body": rotate_inverse(quat, qvel[:, :3]),
+                "base_ang_vel": qvel[:, 3:6],
+                "joint_pos": qpos[:, 7:],
+                "joint_vel": qvel[:, 6:],
+                "joint_torque": self.sim.sensordata[:, -1, self._torque_cols],
+                "height": qpos[:, 2:3],
+            },
+            batch_size=self.batch_size,
+        )
+
     def _check_action(self, action: torch.Tensor) -> None:
         expected = (self.num_envs, self.num_joints)
         if tuple(action.shape) != expected:
@@ -277,6 +305,8 @@ class Go2Env(EnvBase):
             kin["height"] < self.cfg.fall_height
         )
         terminated = collided | fell
+        if self.cfg.terminate_above_joint_speed is not None:
+            terminated |= kin["qdot"].abs().amax(-1) > self.cfg.terminate_above_joint_speed
         truncated = self.step_count >= self.cfg.episode_length
         resample = self.commands.resample_mask(self.num_envs, self._rng)
         if bool(resample.any()):
@@ -312,6 +342,7 @@ class Go2Env(EnvBase):
         self, kin: dict[str, torch.Tensor], blowup: torch.Tensor, terms: dict[str, torch.Tensor]
     ) -> TensorDict:
         s = self.cfg.obs_scales
+        kin = self._noise.apply(kin, self._rng)
         joint_desc, body_desc = (d.clone() for d in self.description())  # callers may edit obs
         joint_state = torch.stack(
             [

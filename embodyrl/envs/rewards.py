@@ -6,7 +6,7 @@ every term by ``scale * dt`` and returns the per-term values for logging alongsi
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
 import torch
@@ -92,6 +92,12 @@ def joint_velocity_limit(s: StepState, cfg: RewardConfig) -> torch.Tensor:
     return excess.clamp(min=0).mean(-1)
 
 
+def hardware_joint_speed(s: StepState, cfg: RewardConfig) -> torch.Tensor:
+    """Mean squared excess of |qdot| over ``hardware_speed_soft`` x the hardware limit."""
+    excess = s.qdot.abs() - cfg.hardware_speed_soft * cfg.hardware_speed_limit
+    return excess.clamp(min=0).square().mean(-1)
+
+
 def action_rate(s: StepState, cfg: RewardConfig) -> torch.Tensor:
     return (s.action - s.prev_action).square().sum(-1)
 
@@ -122,6 +128,7 @@ REWARD_TERMS: dict[str, RewardTerm] = {
         action_rate,
         torques,
         roll_pitch_rate,
+        hardware_joint_speed,
     )
 }
 
@@ -153,3 +160,32 @@ def compute_rewards(
     if cfg.clip_at_zero:
         total = total.clamp(min=0.0)
     return total, terms
+
+
+def unweighted_terms(
+    terms: Mapping[str, torch.Tensor],
+    cfg: RewardConfig,
+    dt: float,
+    penalty_scale: torch.Tensor | None = None,
+) -> dict[str, torch.Tensor]:
+    """The raw value of every term in ``terms`` (as :func:`compute_rewards` returns them, or
+    the env's ``("reward_terms", name)`` entries): each divided by ``scale * dt`` and, for the
+    negative terms, by ``penalty_scale`` when given (shaped to broadcast against the terms).
+
+    The one place weights are undone: training and evaluation logs call this.
+    """
+    out: dict[str, torch.Tensor] = {}
+    for name, value in terms.items():
+        scale = cfg.scales.get(name, 0.0)
+        if name not in REWARD_TERMS or scale == 0.0:
+            raise ValueError(f"{name!r} is not an active reward term; active: {active(cfg)}")
+        raw = value / (scale * dt)
+        if scale < 0 and penalty_scale is not None:
+            raw = raw / penalty_scale
+        out[name] = raw
+    return out
+
+
+def active(cfg: RewardConfig) -> list[str]:
+    """Names of the terms with a non-zero scale, in config order."""
+    return [k for k, v in cfg.scales.items() if v != 0.0]

@@ -16,6 +16,7 @@ from torchrl.envs.utils import check_env_specs
 
 from embodyrl.embodiment import scaled_joint_range
 from embodyrl.envs import Go2Env, Go2EnvConfig
+from embodyrl.envs.rewards import active
 from embodyrl.robots.go2 import constants as go2
 from embodyrl.robots.go2 import sensor_slice
 
@@ -169,7 +170,8 @@ def test_penalty_scale_multiplies_only_negative_terms():
     for action in [torch.full((2, J), 0.5)] * 3:
         td = step(env, td, action)
     torch.testing.assert_close(td["qpos"][0], td["qpos"][1], rtol=0, atol=0)
-    for name, scale in cfg.rewards.scales.items():
+    for name in active(cfg.rewards):
+        scale = cfg.rewards.scales[name]
         term = td["reward_terms", name]
         expected = term[0] * (0.25 if scale < 0 else 1.0)
         torch.testing.assert_close(term[1], expected, msg=name)

@@ -9,7 +9,13 @@ import torch
 
 from embodyrl.envs.config import RewardConfig
 from embodyrl.envs.kinematics import from_roll_pitch_yaw, rotate_inverse
-from embodyrl.envs.rewards import REWARD_TERMS, StepState, check_reward_config, compute_rewards
+from embodyrl.envs.rewards import (
+    REWARD_TERMS,
+    StepState,
+    check_reward_config,
+    compute_rewards,
+    unweighted_terms,
+)
 from embodyrl.robots.go2 import constants as go2
 
 J = go2.NUM_JOINTS
@@ -106,6 +112,8 @@ CASES: dict[str, tuple[dict, float]] = {
     ),
     "torques": ({"torque": joint_vector(j4=3.0, j11=-4.0)}, 25.0),
     "roll_pitch_rate": ({"ang_vel": [0.3, -0.4, 5.0]}, 0.25),
+    # soft limit 0.8 x 15 = 12 rad/s: excesses 2 and 1, squared, averaged over joints
+    "hardware_joint_speed": ({"qdot": joint_vector(j1=-14.0, j7=13.0, j9=11.0)}, 5.0 / J),
 }
 
 
@@ -137,6 +145,7 @@ def test_term_matches_hand_computed_value(name):
         ("action_rate", 0.0),
         ("torques", 0.0),
         ("roll_pitch_rate", 0.0),
+        ("hardware_joint_speed", 0.0),
     ],
 )
 def test_terms_of_a_calm_robot(name, calm):
@@ -238,3 +247,34 @@ def test_unknown_reward_term_raises_naming_it():
 
     with pytest.raises(ValueError, match="feet_dance"):
         Go2Env(num_envs=1, seed=0, cfg=Go2EnvConfig(rewards=cfg))
+
+
+def test_hardware_speed_term_is_off_by_default_and_follows_its_limit():
+    cfg = RewardConfig()
+    assert cfg.scales["hardware_joint_speed"] == 0.0
+    assert (cfg.hardware_speed_limit, cfg.hardware_speed_soft) == (15.0, 0.8)
+    state = make_state(qdot=joint_vector(j0=11.0))
+    _, terms = compute_rewards(state, cfg, 0.02)
+    assert "hardware_joint_speed" not in terms
+    lower = RewardConfig(hardware_speed_limit=10.0, hardware_speed_soft=1.0)
+    value = REWARD_TERMS["hardware_joint_speed"](state, lower)
+    torch.testing.assert_close(value, torch.tensor([1.0 / J]))
+
+
+def test_unweighted_terms_undo_scale_dt_and_penalty_scale():
+    cfg = RewardConfig()
+    state = make_state(n=2, lin_vel=[0.5, 0.1, 0.2], torque=joint_vector(j2=44.0))
+    penalty = torch.tensor([1.0, 0.25])
+    _, terms = compute_rewards(state, cfg, 0.02, penalty)
+    raw = unweighted_terms(terms, cfg, 0.02, penalty)
+    assert set(raw) == set(terms)
+    for name, value in raw.items():
+        torch.testing.assert_close(value, REWARD_TERMS[name](state, cfg))
+    # as the env writes them, [N, 1] under ("reward_terms", name)
+    td = {k: v.unsqueeze(-1) for k, v in terms.items()}
+    torch.testing.assert_close(
+        unweighted_terms(td, cfg, 0.02, penalty.unsqueeze(-1))["tracking_xy"],
+        REWARD_TERMS["tracking_xy"](state, cfg).unsqueeze(-1),
+    )
+    with pytest.raises(ValueError, match="feet_dance"):
+        unweighted_terms({"feet_dance": torch.zeros(2)}, cfg, 0.02)
