@@ -1,9 +1,12 @@
-"""The embodiment: parameters, their observed description, randomisation and changes."""
+"""The embodiment: randomisation, curriculum and changes over ``Go2Env``.
+
+The parameters (``Embodiment``, ``scaled_joint_range``) and their observed description
+(``describe``, ``joint_structure``) live in :mod:`embodyrl.envs`, below this package; they are
+re-exported here for existing imports.
+"""
 
 from embodyrl.embodiment.curriculum import Curriculum
-from embodyrl.embodiment.description import describe, joint_structure
 from embodyrl.embodiment.fixed import embodiment_grid, fixed_embodiment, grid_size
-from embodyrl.embodiment.params import Embodiment, scaled_joint_range
 from embodyrl.embodiment.randomization import EmbodimentRandomization
 from embodyrl.embodiment.sampler import TermSampler
 from embodyrl.embodiment.schedule import ChangeSchedule, EmbodimentChange
@@ -15,6 +18,8 @@ from embodyrl.embodiment.terms import (
     default_terms,
     make_terms,
 )
+from embodyrl.envs.body import Embodiment, scaled_joint_range
+from embodyrl.envs.description import describe, joint_structure
 
 __all__ = [
     "TERM_NAMES",

@@ -21,29 +21,33 @@ from tensordict import TensorDictBase
 from torchrl.data import Bounded, Composite, Unbounded
 from torchrl.envs import Transform
 
+from embodyrl import keys
 from embodyrl.embodiment.curriculum import Curriculum
-from embodyrl.embodiment.params import scaled_joint_range
 from embodyrl.embodiment.sampler import TermSampler
 from embodyrl.embodiment.schedule import PHYSICAL_TERMS, ChangeSchedule, EmbodimentChange
 from embodyrl.embodiment.terms import (
-    JOINTS_PER_LEG,
     STATE_TERMS,
     TERM_FIELDS,
     TERM_WIDTH,
     check_name,
+    fields_from_terms,
     fixed_tensor,
     make_terms,
 )
-from embodyrl.robots.go2 import constants as go2
+from embodyrl.envs.body import check_field
 
-KEY = "embodiment"
-LEVEL = "curriculum_level"
-_ENV_API = ("set_embodiment", "push", "init_rpy", "penalty_scale", "step_count", "cfg", "dt")
+LEVEL = keys.CURRICULUM_LEVEL[1]
+#: The Go2Env methods this transform calls (an env offering them all may stand in for one).
+ENV_METHODS = (
+    "env_ids",
+    "set_embodiment",
+    "push",
+    "set_start_pose",
+    "set_penalty_scale",
+    "step_counter",
+    "physics_state",
+)
 _STATS = ("episode_steps", "episode_error")
-_HOME = torch.tensor(go2.HOME_POSE)
-_FULL_RANGE = torch.tensor(go2.JOINT_RANGES)
-_TORQUE = torch.tensor(go2.TORQUE_LIMITS)
-_GRAVITY = torch.tensor([0.0, 0.0, -9.81])
 
 
 def _as_curriculum(value: Curriculum | Mapping | bool | None) -> Curriculum | None:
@@ -122,11 +126,12 @@ class EmbodimentRandomization(Transform):
             return None
         while hasattr(env, "base_env"):
             env = env.base_env
-        missing = [a for a in _ENV_API if not hasattr(env, a)]
+        missing = [a for a in ENV_METHODS if not callable(getattr(env, a, None))]
         if missing or len(env.batch_size) != 1:
             raise TypeError(
-                f"EmbodimentRandomization needs a Go2Env-like base env with batch [N] and "
-                f"{list(_ENV_API)}; {type(env).__name__} lacks {missing or 'a 1-D batch'}"
+                f"EmbodimentRandomization needs a Go2Env-like base env with batch [N] and the "
+                f"methods {list(ENV_METHODS)}; {type(env).__name__} lacks "
+                f"{missing or 'a 1-D batch'}"
             )
         self._bind(env)
         return env
@@ -162,40 +167,42 @@ class EmbodimentRandomization(Transform):
         self.episode_error = torch.zeros(n)
 
     # ---------------------------------------------------------------- embodiment
-    def embodiment_fields(self, ids: torch.Tensor) -> dict[str, torch.Tensor]:
-        """Embodiment fields of envs ``ids`` implied by their current term values."""
-        nominal = _HOME + self.nominal_offset[ids]
-        scale = self.joint_limit_scale[ids].repeat_interleave(JOINTS_PER_LEG, dim=-1)
-        return {
-            "trunk_mass": go2.TRUNK_MASS + self.trunk_mass_offset[ids, 0],
-            "joint_range": scaled_joint_range(_FULL_RANGE, nominal, scale),
-            "nominal": nominal,
-            "torque_limit": _TORQUE * self.motor_strength[ids],
-            "kp": go2.KP * self.kp_scale[ids],
-            "kd": go2.KD * self.kd_scale[ids],
-            "friction": self.friction[ids, 0],
-            "gravity": _GRAVITY + self.gravity_offset[ids],
-        }
+    def embodiment_fields(
+        self, ids: torch.Tensor, overrides: Mapping[str, torch.Tensor] | None = None
+    ) -> dict[str, torch.Tensor]:
+        """Embodiment fields of envs ``ids`` implied by their current term values (with
+        ``overrides`` [k, width] in place of some)."""
+        values = {name: getattr(self, name)[ids] for name in STATE_TERMS}
+        values.update(overrides or {})
+        return fields_from_terms(values)
 
     def _write(self, env, ids: torch.Tensor) -> None:
         if len(ids) and self._fields:
             fields = self.embodiment_fields(ids)
             env.set_embodiment(ids, **{k: v for k, v in fields.items() if k in self._fields})
 
-    def set_values(
-        self, env_ids: Sequence[int] | torch.Tensor | None = None, **values: Any
-    ) -> None:
-        """Set term values of ``env_ids`` now (e.g. between steps of an evaluation); they
-        act from the next step on and last until those envs reset."""
+    def set_values(self, env_ids: Any = None, **values: Any) -> None:
+        """Set term values of ``env_ids`` (indices or a bool mask; None: all) now, e.g.
+        between steps of an evaluation; they act from the next step on and last until those
+        envs reset. Everything is validated before anything is written."""
         env = self._require_env()
-        n = int(env.batch_size[0])
-        ids = torch.arange(n) if env_ids is None else torch.as_tensor(env_ids, dtype=torch.long)
-        ids = ids.reshape(-1)
+        ids = env.env_ids(env_ids)
+        new: dict[str, torch.Tensor] = {}
         for name, value in values.items():
             check_name(name, PHYSICAL_TERMS)
             v = fixed_tensor(name, value)
-            getattr(self, name)[ids] = v.expand(len(ids), v.shape[-1])
-            self._fields |= set(TERM_FIELDS[name])
+            if v.shape[0] not in (1, len(ids)):
+                raise ValueError(
+                    f"term {name!r}: {v.shape[0]} rows of values for {len(ids)} env ids"
+                )
+            new[name] = v.expand(len(ids), v.shape[-1]).clone()
+        fields = self.embodiment_fields(ids, new)
+        touched = {f for name in new for f in TERM_FIELDS[name]}
+        for field in sorted(touched):
+            check_field(field, fields[field])  # combined values (e.g. offset and scale)
+        for name, value in new.items():
+            getattr(self, name)[ids] = value
+        self._fields |= touched
         self._write(env, ids)
 
     def _require_env(self):
@@ -210,7 +217,7 @@ class EmbodimentRandomization(Transform):
         if env is None:
             return tensordict
         n = int(env.batch_size[0])
-        mask = None if tensordict is None else tensordict.get("_reset", None)
+        mask = None if tensordict is None else tensordict.get(keys.RESET, None)
         ids = torch.arange(n) if mask is None else mask.reshape(n, -1).any(-1).nonzero()[:, 0]
         if len(ids):
             self._begin_episodes(env, ids)
@@ -219,14 +226,13 @@ class EmbodimentRandomization(Transform):
     def _begin_episodes(self, env, ids: torch.Tensor) -> None:
         if self.curriculum is not None:
             self._update_levels(env, ids)
-            scale = self.curriculum.penalty_scale(self.curriculum_level[ids, 0])
-            env.penalty_scale[ids] = scale.to(env.penalty_scale.dtype)
+            env.set_penalty_scale(ids, self.curriculum.penalty_scale(self.curriculum_level[ids, 0]))
         draws = self.sampler.sample_all(ids, self.curriculum_level[ids], self._rng, STATE_TERMS)
         for name, value in draws.items():
             getattr(self, name)[ids] = value
         self._write(env, ids)
         if self._init_pose:
-            env.init_rpy[ids] = torch.cat([self.init_roll_pitch[ids], self.init_yaw[ids]], -1)
+            env.set_start_pose(ids, torch.cat([self.init_roll_pitch[ids], self.init_yaw[ids]], -1))
         self.episode_steps[ids] = 0
         self.episode_error[ids] = 0.0
 
@@ -264,7 +270,7 @@ class EmbodimentRandomization(Transform):
                     getattr(self, name)[ids] = value
                 changed |= redraw
         for change in self.schedule:
-            ids, rows = change.due(env.step_count)
+            ids, rows = change.due(env.step_counter())
             if not len(ids):
                 continue
             for name in change.values:
@@ -290,25 +296,25 @@ class EmbodimentRandomization(Transform):
 
     def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
         env = self._require_env()
-        command = tensordict.get("command", None)
+        command = tensordict.get(keys.COMMAND, None)
         if command is None:
-            command = next_tensordict.get("command")
-        velocity = next_tensordict.get("privileged")[..., :2] / env.cfg.obs_scales.lin_vel
+            command = next_tensordict.get(keys.COMMAND)
+        velocity = env.physics_state()["base_lin_vel_body"][..., :2]
         self.episode_error += (command[..., :2] - velocity).norm(dim=-1).to(torch.float32)
         self.episode_steps += 1
         return self._write_state(next_tensordict)
 
     def _write_state(self, tensordict: TensorDictBase) -> TensorDictBase:
         for name in (*STATE_TERMS, LEVEL):
-            tensordict.set((KEY, name), getattr(self, name).clone())
+            tensordict.set(keys.embodiment_term(name), getattr(self, name).clone())
         return tensordict
 
     # --------------------------------------------------------------------- specs
     def transform_observation_spec(self, observation_spec: Composite) -> Composite:
         shape, device = observation_spec.shape, observation_spec.device
-        if KEY not in observation_spec:
-            observation_spec[KEY] = Composite(shape=shape, device=device)
-        sub = observation_spec[KEY]
+        if keys.EMBODIMENT not in observation_spec:
+            observation_spec[keys.EMBODIMENT] = Composite(shape=shape, device=device)
+        sub = observation_spec[keys.EMBODIMENT]
         for name in STATE_TERMS:
             cls = Bounded if name == "joint_limit_scale" else Unbounded
             kw = {"low": 0.0, "high": 1.0} if cls is Bounded else {}

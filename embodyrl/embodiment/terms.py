@@ -15,6 +15,14 @@ from typing import Any
 
 import torch
 
+from embodyrl.envs.body import (
+    GO2_NOMINAL,
+    MAX_PUSH,
+    MAX_START_TILT,
+    check_field,
+    scaled_joint_range,
+)
+from embodyrl.envs.checks import check_bool, check_number, check_tensor_range
 from embodyrl.robots.go2 import constants as go2
 
 LEG_NAMES = go2.LEG_NAMES
@@ -113,24 +121,65 @@ def check_name(name: str, allowed: Sequence[str] = TERM_NAMES) -> None:
         raise ValueError(f"unknown randomisation term {name!r}; known terms: {list(allowed)}")
 
 
+def _rows(value: torch.Tensor | float, width: int) -> torch.Tensor:
+    """Term values as [M, width] rows (a scalar, a range pair or per-slot values)."""
+    t = torch.as_tensor(value, dtype=torch.float32)
+    if t.dim() >= 1 and t.shape[-1] == width and width > 1:
+        return t.reshape(-1, width)
+    return t.reshape(-1, 1).expand(-1, width)
+
+
+def fields_from_terms(values: Mapping[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+    """Embodiment fields [k, ...] implied by state-term values [k, width]; terms not given
+    take their default nominal. The one mapping from terms to physics (transform and checks).
+    """
+    k = next(iter(values.values())).shape[0]
+
+    def get(name: str) -> torch.Tensor:
+        if name in values:
+            return values[name]
+        return torch.full((k, TERM_WIDTH[name]), _DEFAULTS[name][0].nominal)
+
+    nominal = GO2_NOMINAL["nominal"] + get("nominal_offset")
+    scale = get("joint_limit_scale").repeat_interleave(JOINTS_PER_LEG, dim=-1)
+    return {
+        "trunk_mass": go2.TRUNK_MASS + get("trunk_mass_offset")[:, 0],
+        "joint_range": scaled_joint_range(GO2_NOMINAL["joint_range"], nominal, scale),
+        "nominal": nominal,
+        "torque_limit": GO2_NOMINAL["torque_limit"] * get("motor_strength"),
+        "kp": go2.KP * get("kp_scale"),
+        "kd": go2.KD * get("kd_scale"),
+        "friction": get("friction")[:, 0],
+        "gravity": GO2_NOMINAL["gravity"] + get("gravity_offset"),
+    }
+
+
+#: Bounds of the terms that move no embodiment field (or need a tighter bound than it).
+_TERM_BOUNDS: dict[str, tuple[float, float]] = {
+    "joint_limit_scale": (0.0, 1.0),
+    "init_roll_pitch": (-MAX_START_TILT, MAX_START_TILT),
+    "init_yaw": (-2 * math.pi, 2 * math.pi),
+    "push": (-MAX_PUSH, MAX_PUSH),
+}
+
+
 def check_value(name: str, what: str, value: torch.Tensor | float) -> None:
-    """Reject values that are meaningless for term ``name`` (``what`` names the field)."""
-    v = torch.as_tensor(value, dtype=torch.float64)
+    """Reject values of term ``name`` (``what`` names the setting) that would make the
+    physics meaningless: checked through the embodiment fields they produce, with the one
+    field validator (:func:`~embodyrl.envs.body.check_field`)."""
     where = f"term {name!r}: {what}"
-    if not bool(torch.isfinite(v).all()):
-        raise ValueError(f"{where} has non-finite values")
-    lo, hi = v.min().item(), v.max().item()
-    if name == "joint_limit_scale" and (lo < 0.0 or hi > 1.0):
-        raise ValueError(f"{where}: scale {lo if lo < 0 else hi} lies outside [0, 1]")
-    if name == "trunk_mass_offset" and go2.TRUNK_MASS + lo <= 0.0:
-        raise ValueError(
-            f"{where}: offset {lo} kg would make the trunk mass "
-            f"{go2.TRUNK_MASS} + ({lo}) = {go2.TRUNK_MASS + lo:.3f} kg, which is not positive"
-        )
-    if name == "motor_strength" and lo <= 0.0:
-        raise ValueError(f"{where}: motor strength {lo} must be > 0 (torque limits stay positive)")
-    if name in ("kp_scale", "kd_scale", "friction") and lo < 0.0:
-        raise ValueError(f"{where}: {lo} must be >= 0")
+    rows = _rows(value, TERM_WIDTH[name])
+    if name in _TERM_BOUNDS:
+        check_tensor_range(where, rows, *_TERM_BOUNDS[name])
+    if not TERM_FIELDS[name]:
+        return
+    fields = fields_from_terms({name: rows})
+    for field in TERM_FIELDS[name]:
+        try:
+            check_field(field, fields[field])
+        except ValueError as err:
+            shown = rows.unique().tolist() if rows.numel() <= 24 else "values"
+            raise ValueError(f"{where} {shown} is not allowed: {err}") from None
 
 
 def fixed_tensor(name: str, value: Any) -> torch.Tensor:
@@ -181,15 +230,18 @@ def validate_term(name: str, term: Term) -> Term:
         raise ValueError(f"term {name!r}: range {term.range!r} is not finite")
     if lo > hi:
         raise ValueError(f"term {name!r}: inverted range ({lo}, {hi}): low > high")
-    term = dataclasses.replace(term, range=(lo, hi), nominal=float(term.nominal))
+    nominal = check_number(f"term {name!r}: nominal", term.nominal)
+    term = dataclasses.replace(term, range=(lo, hi), nominal=nominal)
     check_value(name, "range", torch.tensor([lo, hi]))
     check_value(name, "nominal", term.nominal)
+    check_bool(f"term {name!r}: enabled", term.enabled)
+    check_bool(f"term {name!r}: curriculum", term.curriculum)
     if term.fixed is not None:
         fixed_tensor(name, term.fixed)
-    if isinstance(term, JointLimitTerm) and not 0.0 <= float(term.prob) <= 1.0:
-        raise ValueError(f"term {name!r}: probability {term.prob} lies outside [0, 1]")
-    if isinstance(term, PushTerm) and not float(term.interval_s) > 0.0:
-        raise ValueError(f"term {name!r}: interval_s must be > 0, got {term.interval_s}")
+    if isinstance(term, JointLimitTerm):
+        check_number(f"term {name!r}: prob", term.prob, 0.0, 1.0)
+    if isinstance(term, PushTerm):
+        check_number(f"term {name!r}: interval_s", term.interval_s, 0.0, low_open=True)
     return term
 
 
@@ -232,7 +284,9 @@ __all__ = [
     "TERM_NAMES",
     "TERM_WIDTH",
     "Term",
+    "check_value",
     "default_terms",
+    "fields_from_terms",
     "fixed_tensor",
     "make_terms",
     "validate_term",

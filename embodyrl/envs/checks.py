@@ -78,6 +78,8 @@ def env_ids(ids: Any, num_envs: int, what: str = "env ids") -> torch.Tensor:
     except (TypeError, ValueError, RuntimeError):
         raise TypeError(f"{what} must be integers or a bool mask, got {ids!r}") from None
     t = t.reshape(-1)
+    if t.numel() == 0 and t.dtype != torch.bool:
+        return torch.zeros(0, dtype=torch.long)
     if t.dtype == torch.bool:
         if t.numel() != num_envs:
             raise ValueError(

@@ -51,6 +51,15 @@ class SimBackend(abc.ABC):
     def unstable(self) -> torch.Tensor:
         """Bool [N]: envs whose last step blew up (non-finite state or a solver reset)."""
 
+    @abc.abstractmethod
+    def state_dict(self) -> dict[str, torch.Tensor]:
+        """Everything the future of the simulation depends on apart from the model
+        parameters (which the env rewrites from its embodiment): tensors only."""
+
+    @abc.abstractmethod
+    def load_state_dict(self, state: dict[str, torch.Tensor]) -> None:
+        """Restore what :meth:`state_dict` returned (same number of envs)."""
+
     # ---------------------------------------------------------- embodiment
     @abc.abstractmethod
     def set_trunk_mass(self, env_ids: torch.Tensor, mass: torch.Tensor) -> None:

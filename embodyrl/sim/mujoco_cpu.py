@@ -10,8 +10,10 @@ happens at resets, not every step.
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import os
+from collections.abc import Iterator
 
 import mujoco
 import numpy as np
@@ -92,6 +94,7 @@ class MujocoCpuBackend(SimBackend):
         self._ctrl = np.zeros((self.num_envs, self.n_substeps, self.nu))
         self._dt = float(model.opt.timestep)
         self._unstable = torch.zeros(self.num_envs, dtype=torch.bool)
+        self._recording: list[tuple[np.ndarray, np.ndarray]] | None = None
 
         data = mujoco.MjData(model)
         mujoco.mj_forward(model, data)
@@ -111,16 +114,9 @@ class MujocoCpuBackend(SimBackend):
 
     def step(self, ctrl: torch.Tensor) -> None:
         self._ctrl[:] = _np(ctrl)[:, None, :]
-        self._runner.rollout(
-            self.models,
-            self._datas,
-            self._state,
-            self._ctrl,
-            skip_checks=True,
-            nstep=self.n_substeps,
-            state=self._out_state,
-            sensordata=self._out_sensor,
-        )
+        if self._recording is not None:
+            self._recording.append((self._state.copy(), self._ctrl.copy()))
+        self._rollout(self._state, self._ctrl)
         final = self._out_state[:, -1]
         expected_time = self._state[:, 0] + self.n_substeps * self._dt
         qvel = final[:, self._qvel_at : self._qvel_at + self.nv]
@@ -132,6 +128,62 @@ class MujocoCpuBackend(SimBackend):
         bad |= speed[:, :6].max(axis=1) > self.max_base_speed
         self._unstable = torch.from_numpy(bad)
         self._state[:] = final
+
+    def _rollout(self, state: np.ndarray, ctrl: np.ndarray) -> None:
+        """The physics alone: ``n_substeps`` steps of every env from ``state`` under ``ctrl``
+        into the output buffers (``mujoco.rollout`` restarts the solver's warm start at every
+        call, so ``state`` determines the result)."""
+        self._runner.rollout(
+            self.models,
+            self._datas,
+            state,
+            ctrl,
+            skip_checks=True,
+            nstep=self.n_substeps,
+            state=self._out_state,
+            sensordata=self._out_sensor,
+        )
+
+    # ------------------------------------------------------- record and replay
+    @contextlib.contextmanager
+    def recording(self) -> Iterator[list[tuple[np.ndarray, np.ndarray]]]:
+        """Record (start state, controls) of every :meth:`step` inside the block, for
+        :meth:`replay` (benchmarks: the bare physics cost of exactly the same steps)."""
+        calls: list[tuple[np.ndarray, np.ndarray]] = []
+        self._recording = calls
+        try:
+            yield calls
+        finally:
+            self._recording = None
+
+    def replay(self, calls: list[tuple[np.ndarray, np.ndarray]]) -> None:
+        """Rerun recorded steps' physics only (the env's state is left as it was)."""
+        state, sensors = self._out_state.copy(), self._out_sensor.copy()
+        for start, ctrl in calls:
+            self._rollout(start, ctrl)
+        self._out_state[:], self._out_sensor[:] = state, sensors
+
+    # ------------------------------------------------------------- checkpoints
+    def state_dict(self) -> dict[str, torch.Tensor]:
+        """Full physics state per env (``mjSTATE_FULLPHYSICS``: time, qpos, qvel, act, ...)
+        and the last step's sensors and blow-up flags."""
+        return {
+            "physics": torch.from_numpy(self._state.copy()),
+            "sensordata": torch.from_numpy(self._out_sensor.copy()),
+            "unstable": self._unstable.clone(),
+        }
+
+    def load_state_dict(self, state: dict[str, torch.Tensor]) -> None:
+        physics = state["physics"].detach().cpu().numpy()
+        if physics.shape != self._state.shape:
+            raise ValueError(
+                f"physics state of shape {physics.shape} does not fit this backend's "
+                f"{self._state.shape} (envs x mjSTATE_FULLPHYSICS size)"
+            )
+        self._state[:] = physics
+        self._out_state[:, -1] = physics
+        self._out_sensor[:] = state["sensordata"].detach().cpu().numpy()
+        self._unstable = state["unstable"].clone().to(torch.bool)
 
     @property
     def qpos(self) -> torch.Tensor:

@@ -13,8 +13,8 @@ from torchrl.envs import TransformedEnv
 from torchrl.envs.utils import step_mdp
 
 from embodyrl.embodiment import EmbodimentChange, EmbodimentRandomization, fixed_embodiment
-from embodyrl.embodiment.description import MASS_SCALE
 from embodyrl.envs import Go2Env, Go2EnvConfig
+from embodyrl.envs.description import MASS_SCALE
 from embodyrl.robots.go2 import constants as go2
 
 FR = slice(3, 6)  # the front-right leg's joints
@@ -126,7 +126,7 @@ def test_set_values_changes_envs_now():
         ({"step": 2.5, "friction": 1.0}, "change step"),
         ({"step": 5, "env_ids": [0, 0], "friction": 1.0}, "distinct"),
         ({"step": 5, "env_ids": [0, 1], "friction": [1.0, 0.5, 0.2]}, "3 rows for 2 env ids"),
-        ({"step": 5, "friction": -0.1}, "friction.*>= 0"),
+        ({"step": 5, "friction": -0.1}, "friction.*allowed range \\[0.0, 5.0\\]"),
     ],
 )
 def test_bad_changes_fail_at_construction(kwargs, message):

@@ -51,7 +51,7 @@ def test_successful_episodes_raise_the_level_and_the_penalty_scale():
     expected = torch.tensor([0.5, 0.51, 0.52]).repeat_interleave(EPISODE)
     assert torch.allclose(level, expected.expand_as(level))
     t = env.transform
-    assert torch.allclose(env.base_env.penalty_scale, torch.full((4,), 0.3 + 0.7 * 0.52))
+    assert torch.allclose(env.base_env.penalty_scale(), torch.full((4,), 0.3 + 0.7 * 0.52))
     m = t.metrics()  # rollout does not reset after its last step: 2 ended episodes per env
     assert m["curriculum/level_mean"] == pytest.approx(0.52) and m["curriculum/success_rate"] == 1.0
     assert m["curriculum/episodes"] == 8.0
@@ -71,7 +71,7 @@ def test_level_moves_only_for_the_envs_that_reset_and_sets_their_ranges():
     t = env.transform
     td = env.reset()
     assert td["embodiment", "trunk_mass_offset"].eq(0.0).all()  # level 0: nominal draws
-    assert env.base_env.penalty_scale.eq(0.3).all()
+    assert env.base_env.penalty_scale().eq(0.3).all()
     for _ in range(EPISODE):
         td = step_mdp(env.step(td.set("action", torch.zeros(3, 12))))
     td["_reset"] = torch.tensor([[True], [False], [False]])
@@ -82,13 +82,13 @@ def test_level_moves_only_for_the_envs_that_reset_and_sets_their_ranges():
     offset = td["embodiment", "trunk_mass_offset"][:, 0]
     assert -3.0 * 0.51 <= offset[0] <= 7.0 * 0.51 and offset[0] != 0.0
     assert offset[1:].eq(0.0).all()
-    assert env.base_env.penalty_scale.tolist() == pytest.approx([0.3 + 0.7 * 0.51, 0.3, 0.3])
+    assert env.base_env.penalty_scale().tolist() == pytest.approx([0.3 + 0.7 * 0.51, 0.3, 0.3])
 
 
 def test_without_curriculum_the_level_is_one_and_penalties_are_untouched():
     cfg = Go2EnvConfig(episode_length=EPISODE)
     env = TransformedEnv(Go2Env(2, seed=0, cfg=cfg, nthread=1), EmbodimentRandomization(seed=0))
-    env.base_env.penalty_scale[:] = 0.8
+    env.base_env.set_penalty_scale(None, 0.8)
     env.rollout(2 * EPISODE, break_when_any_done=False)
     assert env.transform.curriculum_level.eq(1.0).all()
-    assert env.base_env.penalty_scale.eq(0.8).all()
+    assert env.base_env.penalty_scale().eq(0.8).all()

@@ -114,23 +114,36 @@ BAD_CONFIGS = [
     ({"terms": {"friction": {"range": (2.0, 0.05)}}}, "friction.*inverted range"),
     (
         {"terms": {"joint_limit_scale": {"range": (0.0, 1.5)}}},
-        "joint_limit_scale.*outside \\[0, 1\\]",
+        "joint_limit_scale.*outside the allowed range \\[0.0, 1.0\\]",
     ),
     ({"terms": {"joint_limit_scale": {"range": (-0.1, 0.5)}}}, "joint_limit_scale.*outside"),
     ({"terms": {"joint_limit_scale": {"FR": 1.3}}}, "joint_limit_scale.*outside"),
     ({"terms": {"joint_limit_scale": {"XX": 0.3}}}, "joint_limit_scale.*unknown leg 'XX'"),
-    ({"terms": {"joint_limit_scale": {"prob": 1.2}}}, "joint_limit_scale.*probability"),
-    ({"terms": {"trunk_mass_offset": {"range": (-7.0, 7.0)}}}, "trunk_mass_offset.*not positive"),
-    ({"terms": {"trunk_mass_offset": -6.921}}, "trunk_mass_offset.*not positive"),
-    ({"terms": {"motor_strength": {"range": (0.0, 1.5)}}}, "motor_strength.*> 0"),
+    ({"terms": {"joint_limit_scale": {"prob": 1.2}}}, "joint_limit_scale.*prob=1.2 is outside"),
+    (
+        {"terms": {"trunk_mass_offset": {"range": (-7.0, 7.0)}}},
+        "trunk_mass_offset.*'trunk_mass'.*allowed range \\[1.0, 50.0\\]",
+    ),
+    ({"terms": {"trunk_mass_offset": -6.921}}, "trunk_mass_offset.*'trunk_mass'"),
+    ({"terms": {"trunk_mass_offset": 1e9}}, "trunk_mass_offset.*'trunk_mass'"),
+    ({"terms": {"motor_strength": {"range": (0.0, 1.5)}}}, "motor_strength.*torque_limit"),
     ({"terms": {"kp_scale": {"range": (-0.5, 1.5)}}}, "kp_scale"),
+    ({"terms": {"kp_scale": 1e6}}, "kp_scale.*'kp'.*allowed range \\[0.0, 200.0\\]"),
+    ({"terms": {"kd_scale": {"range": (0.5, 100.0)}}}, "kd_scale.*'kd'"),
+    ({"terms": {"gravity_offset": 1e4}}, "gravity_offset.*'gravity'.*\\[-30.0, 30.0\\]"),
+    ({"terms": {"friction": {"range": (0.05, 50.0)}}}, "friction.*\\[0.0, 5.0\\]"),
+    ({"terms": {"motor_strength": {"range": (0.5, 20.0)}}}, "motor_strength.*'torque_limit'"),
+    ({"terms": {"nominal_offset": 2.0}}, "nominal_offset.*mechanical range"),
+    ({"terms": {"push": {"range": (-100.0, 100.0)}}}, "push.*\\[-5.0, 5.0\\]"),
+    ({"terms": {"init_roll_pitch": 4.0}}, "init_roll_pitch.*allowed range"),
     ({"terms": {"frcition": False}}, "unknown randomisation term 'frcition'"),
     ({"terms": {"friction": {"rnage": (0, 1)}}}, "friction.*unknown fields \\['rnage'\\]"),
     ({"terms": {"push": {"interval_s": 0.0}}}, "push.*interval_s"),
     ({"mid_episode_prob": 1.5}, "mid_episode_prob"),
     ({"mid_episode_terms": ("payload",)}, "unknown randomisation term 'payload'"),
     ({"curriculum": {"penalty_floor": 2.0}}, "curriculum penalty_floor"),
-    ({"schedule": [{"step": 5, "trunk_mass_offset": -9.0}]}, "trunk_mass_offset.*not positive"),
+    ({"schedule": [{"step": 5, "trunk_mass_offset": -9.0}]}, "trunk_mass_offset.*'trunk_mass'"),
+    ({"schedule": [{"step": 5, "push": 100.0}]}, "push.*\\[-5.0, 5.0\\]"),
     ({"schedule": [{"step": 5, "joint_limit_scale": {"FR": 1.5}}]}, "joint_limit_scale.*outside"),
     (
         {"schedule": [{"step": 5, "gravty_offset": 1.0}]},
@@ -146,11 +159,25 @@ def test_bad_configuration_fails_at_construction(kwargs, message):
         EmbodimentRandomization(**kwargs, seed=0)
 
 
-def test_mass_check_uses_the_nominal_trunk_mass():
-    lowest = -go2.TRUNK_MASS + 0.1
+def test_mass_bound_applies_to_the_resulting_trunk_mass():
+    lowest = 1.0 - go2.TRUNK_MASS + 0.01  # a 1.01 kg trunk: allowed
     EmbodimentRandomization({"trunk_mass_offset": {"range": (lowest, 0.0)}}, seed=0)
-    with pytest.raises(ValueError, match="trunk_mass_offset"):
-        fixed_embodiment(trunk_mass_offset=-go2.TRUNK_MASS - 0.1)
+    with pytest.raises(ValueError, match="trunk_mass_offset.*0.99"):
+        fixed_embodiment(trunk_mass_offset=1.0 - go2.TRUNK_MASS - 0.01)
+
+
+@pytest.mark.parametrize(
+    ("override", "exc", "message"),
+    [
+        ({"enabled": "no"}, TypeError, "enabled must be true or false, got 'no'"),
+        ({"curriculum": 1}, TypeError, "curriculum must be true or false"),
+        ({"range": ("a", 1.0)}, ValueError, "range must be two numbers"),
+        ({"nominal": "x"}, TypeError, "nominal must be a real number"),
+    ],
+)
+def test_term_fields_of_the_wrong_type_are_refused(override, exc, message):
+    with pytest.raises(exc, match=message):
+        EmbodimentRandomization({"friction": override}, seed=0)
 
 
 def test_curriculum_and_change_accept_plain_mappings():

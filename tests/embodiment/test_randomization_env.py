@@ -123,7 +123,8 @@ def test_partial_reset_leaves_other_envs_alone():
     assert torch.equal(env.base_env.sim.qpos[keep], before_q[keep])
     for k in ("trunk_mass_offset", "motor_strength", "friction"):
         assert (after_state[k][redo] != before_state[k][redo]).all(), k
-    assert env.base_env.step_count[keep].eq(3).all() and env.base_env.step_count[redo].eq(0).all()
+    assert env.base_env.step_counter()[keep].eq(3).all()
+    assert env.base_env.step_counter()[redo].eq(0).all()
 
 
 def test_seeded_draws():
@@ -234,13 +235,13 @@ def test_disabled_terms_leave_the_env_untouched():
         Go2Env(2, seed=0, cfg=Go2EnvConfig(floor_friction=0.7), nthread=1),
         EmbodimentRandomization(fixed_embodiment(trunk_mass_offset=5.0), seed=0),
     )
-    env.base_env.init_rpy[:] = torch.tensor([0.0, 0.0, 0.5])
+    env.base_env.set_start_pose(None, torch.tensor([0.0, 0.0, 0.5]))
     env.reset()
     b = env.base_env.body
     assert b.friction.eq(0.7).all() and torch.allclose(
         b.trunk_mass, torch.tensor(go2.TRUNK_MASS + 5.0)
     )
-    assert env.base_env.init_rpy[:, 2].eq(0.5).all()
+    assert env.base_env.start_pose()[:, 2].eq(0.5).all()
 
 
 def test_evaluation_grid_puts_one_point_in_each_env():

@@ -126,11 +126,13 @@ def test_observations_follow_the_sim_state():
         td = step(env, td, action)
     action = random_actions(3, 1, seed=9, scale=3.0)[0]
     action[0, :2] = torch.tensor([10.0, -7.0])  # beyond action_clip = 4
-    out = step(env, td, action)
+    with env.sim.recording() as calls:
+        out = step(env, td, action)
     clipped = action.clamp(-4.0, 4.0)
     # The PD targets handed to the simulator: nominal + action_scale * clipped action.
+    ((_, ctrl),) = calls
     torch.testing.assert_close(
-        torch.from_numpy(env.sim._ctrl[:, 0]).float(), HOME + go2.ACTION_SCALE * clipped
+        torch.from_numpy(ctrl[:, 0]).float(), HOME + go2.ACTION_SCALE * clipped
     )
     qpos, qvel = out["qpos"], out["qvel"]
     js = out["joint_state"]
@@ -165,7 +167,7 @@ def test_penalty_scale_multiplies_only_negative_terms():
     cfg = Go2EnvConfig()
     cfg.commands.zero_prob = 1.0  # every command is zero: the two envs are identical
     env = Go2Env(num_envs=2, seed=0, cfg=cfg)
-    env.penalty_scale[1] = 0.25
+    env.set_penalty_scale([1], 0.25)
     td = env.reset()
     for action in [torch.full((2, J), 0.5)] * 3:
         td = step(env, td, action)
@@ -398,14 +400,14 @@ def env4() -> Go2Env:
 @pytest.mark.parametrize("bad", [float("nan"), float("inf"), -float("inf")])
 def test_non_finite_action_raises_naming_envs(env4, bad):
     td = env4.reset()
-    qpos, count = env4.sim.qpos.clone(), env4.step_count.clone()
+    qpos, count = env4.sim.qpos.clone(), env4.step_counter()
     action = torch.zeros(4, J)
     action[1, 3] = bad
     action[3, 0] = bad
     with pytest.raises(ValueError, match=r"NaN or inf.*\[1, 3\]"):
         env4.step(td.set("action", action))
     torch.testing.assert_close(env4.sim.qpos, qpos)  # nothing was simulated
-    assert torch.equal(env4.step_count, count)
+    assert torch.equal(env4.step_counter(), count)
 
 
 def test_wrong_action_shape_raises_stating_both_shapes(env4):
@@ -510,7 +512,7 @@ def test_truncation_at_episode_length_is_not_termination():
 
 def test_fall_is_termination():
     env = stiff_env(2)
-    env.init_rpy[1] = torch.tensor([math.pi, 0.0, 0.0])
+    env.set_start_pose([1], torch.tensor([math.pi, 0.0, 0.0]))
     td = env.reset()
     assert td["body_state"][1, 8] > 0.99  # upside down: gravity points up in the body frame
     out = step(env, td, torch.zeros(2, J))

@@ -25,7 +25,7 @@ import mujoco
 import numpy as np
 import torch
 
-from embodyrl.embodiment.params import Embodiment
+from embodyrl.envs.body import Embodiment
 from embodyrl.robots.go2 import constants as go2
 
 ANCHOR_SCALE = 0.3
@@ -35,11 +35,26 @@ KP_SCALE = 20.0
 KD_SCALE = 0.5
 MASS_SCALE = 5.0
 
-JOINT_DESC_DIM = 13
+#: Names of the joint description's columns, in order (the layout above).
+JOINT_COLUMNS: tuple[str, ...] = (
+    *(f"anchor_{a}" for a in "xyz"),
+    *(f"axis_{a}" for a in "xyz"),
+    "nominal",
+    "torque_limit",
+    "velocity_limit",
+    "kp",
+    "kd",
+    "range_min",
+    "range_max",
+)
+JOINT_DESC_DIM = len(JOINT_COLUMNS)
 BODY_DESC_DIM = 1
 
-#: Columns of the joint description the explicit adapter predicts, in its output order.
-ADAPTABLE_COLUMNS = {"nominal": 6, "torque_limit": 7, "range_min": 11, "range_max": 12}
+#: Columns of the joint description the explicit adapter predicts, in its output order
+#: (the one definition; the adapter imports it).
+ADAPTABLE_COLUMNS: dict[str, int] = {
+    k: JOINT_COLUMNS.index(k) for k in ("nominal", "torque_limit", "range_min", "range_max")
+}
 
 
 def joint_structure(model: mujoco.MjModel) -> torch.Tensor:

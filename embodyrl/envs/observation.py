@@ -1,0 +1,57 @@
+"""The policy's and the critic's observations from the env's kinematics: the one place the
+observation scales (``ObservationScales``) are applied. Nothing else divides them back out:
+physical quantities come from ``Go2Env.physics_state()``.
+"""
+
+from __future__ import annotations
+
+import torch
+
+from embodyrl.envs.config import ObservationScales
+
+#: Per-joint state width: (q - q_nominal) x joint_pos, qdot x joint_vel, previous action.
+JOINT_STATE_DIM = 3
+#: Body state width: angular velocity (3) x ang_vel, command (3) x command, gravity (3).
+BODY_STATE_DIM = 9
+#: Privileged width: body-frame linear velocity (3) x lin_vel, height (1), foot contacts (4).
+PRIVILEGED_DIM = 8
+
+
+def joint_state(
+    kin: dict[str, torch.Tensor],
+    nominal: torch.Tensor,
+    prev_action: torch.Tensor,
+    scales: ObservationScales,
+) -> torch.Tensor:
+    """[N, J, JOINT_STATE_DIM]."""
+    return torch.stack(
+        [(kin["q"] - nominal) * scales.joint_pos, kin["qdot"] * scales.joint_vel, prev_action],
+        dim=-1,
+    )
+
+
+def body_state(
+    kin: dict[str, torch.Tensor],
+    command: torch.Tensor,
+    command_scale: torch.Tensor,
+    scales: ObservationScales,
+) -> torch.Tensor:
+    """[N, BODY_STATE_DIM]."""
+    return torch.cat(
+        [kin["ang_vel"] * scales.ang_vel, command * command_scale, kin["projected_gravity"]],
+        dim=-1,
+    )
+
+
+def privileged(
+    kin: dict[str, torch.Tensor], foot_contact: torch.Tensor, scales: ObservationScales
+) -> torch.Tensor:
+    """[N, PRIVILEGED_DIM] (noise-free: the critic's truth)."""
+    return torch.cat(
+        [
+            kin["lin_vel"] * scales.lin_vel,
+            kin["height"].unsqueeze(-1),
+            foot_contact.to(torch.float32),
+        ],
+        dim=-1,
+    )
