@@ -1,0 +1,230 @@
+"""Collect the embodiment dataset: roll a policy over the grid, label every step with the truth.
+
+Trajectories run in chunks of ``num_envs`` parallel envs (a fresh env per chunk, seeded by
+the chunk's first trajectory id, so a chunk's data does not depend on what ran before it).
+Each env holds one trajectory's grid embodiment (:class:`~embodyrl.data.grid.CollectionGrid`)
+with the nuisance terms of the base policy's training (friction, gains, strength, pushes,
+gravity, offsets, initial pose, sensor noise) drawn from their full ranges; a robot that falls
+is reset and goes on in the same embodiment. A finished chunk is written and recorded before
+the next starts, so Ctrl-C or a kill loses only the chunk in flight and a rerun continues.
+
+The acting policy is the base policy (``policy_kind="oracle"``: it reads the true
+description) or the adaptive policy (``"adaptive"``: adapter in the loop, RMA's second round);
+either way the labels are the truth of the visited states.
+"""
+
+from __future__ import annotations
+
+import copy
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import torch
+from tensordict import TensorDict
+from torchrl.collectors import Collector
+from torchrl.envs.utils import ExplorationType
+from tqdm import tqdm
+
+from embodyrl.adaptation import HISTORY, HistoryWindow
+from embodyrl.config_utils import dataclass_from_dict, to_plain
+from embodyrl.data.dataset import CARD, PROGRESS, DatasetStorage, read_json, write_json
+from embodyrl.data.grid import CollectionGrid, split_trajectories
+from embodyrl.envs import Go2EnvConfig
+from embodyrl.envs.description import ADAPTABLE_COLUMNS
+from embodyrl.keys import BODY_DESCRIPTION, JOINT_DESCRIPTION, STEP_COUNT, embodiment_term
+from embodyrl.modules.adaptive_policy import file_sha256, load_adaptive_policy
+from embodyrl.modules.loading import load_policy
+from embodyrl.modules.urma import split_actor
+from embodyrl.provenance import git_commit
+from embodyrl.robots.go2 import constants as go2
+from embodyrl.tasks.factory import make_env
+
+POLICY_KINDS = ("oracle", "adaptive")
+EXPLORATION = {"deterministic": ExplorationType.DETERMINISTIC, "random": ExplorationType.RANDOM}
+#: Config fields that define the data; a rerun into the same directory must keep them.
+IDENTITY = ("trajectories", "steps", "seed", "val_fraction", "grid", "policy_kind", "env",
+            "nuisance_terms", "exploration")  # fmt: skip
+
+
+@dataclass
+class CollectConfig:
+    """What to collect (``configs/collect.yaml`` mirrors it)."""
+
+    out_dir: str = "datasets/embodiment"
+    policy: str = "artifacts/ppo_urma_embodiment/policy.pt"
+    policy_kind: str = "oracle"
+    adapter: str | None = None  # adapter checkpoint for policy_kind="adaptive"
+    trajectories: int = 576
+    steps: int = 1000
+    num_envs: int = 144
+    seed: int = 0
+    val_fraction: float = 0.2
+    exploration: str = "deterministic"
+    batch_steps: int = 50  # collector frames per env and batch (memory only)
+    env: dict = field(default_factory=dict)  # overrides on the base policy's training env
+    nuisance_terms: dict | None = None  # None: the base policy's training terms
+    grid: dict = field(default_factory=dict)  # CollectionGrid fields
+    threads: int | None = None
+
+    def __post_init__(self) -> None:
+        if self.policy_kind not in POLICY_KINDS:
+            raise ValueError(f"policy_kind {self.policy_kind!r} is not one of {list(POLICY_KINDS)}")
+        if self.policy_kind == "adaptive" and not self.adapter:
+            raise ValueError("policy_kind='adaptive' needs adapter=<adapter checkpoint>")
+        if self.exploration not in EXPLORATION:
+            raise ValueError(f"exploration {self.exploration!r} is not one of {list(EXPLORATION)}")
+        for name in ("trajectories", "steps", "num_envs", "batch_steps"):
+            if int(getattr(self, name)) < 1:
+                raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
+
+
+def training_setup(policy_state: Mapping[str, Any], cfg: CollectConfig) -> tuple[dict, dict]:
+    """(env config, nuisance terms) as in the base policy's training, with ``cfg``'s overrides;
+    the grid's two terms are taken out (the grid fixes them)."""
+    trained = policy_state.get("config", {})
+    env_cfg = {**(to_plain(trained.get("env")) or {}), **cfg.env}
+    terms = cfg.nuisance_terms
+    if terms is None:
+        terms = (to_plain(trained.get("randomization")) or {}).get("terms", {}) or {}
+    terms = {k: v for k, v in terms.items() if k not in ("joint_limit_scale", "trunk_mass_offset")}
+    return env_cfg, terms
+
+
+def step_rows(batch: TensorDict, encoder: torch.nn.Module) -> TensorDict:
+    """The dataset rows of a collector batch [n, t]: features of the newest step and the
+    truth of its observation."""
+    joint = batch.get(JOINT_DESCRIPTION)
+    with torch.no_grad():
+        latent = encoder(joint)
+    return TensorDict(
+        {
+            "step_count": batch.get(STEP_COUNT)[..., 0],
+            "features": batch.get(HISTORY)[..., -1, :],
+            "joint_params": joint[..., list(ADAPTABLE_COLUMNS.values())],
+            "body_description": batch.get(BODY_DESCRIPTION),
+            "joint_latent": latent,
+            "joint_limit_scale": batch.get(embodiment_term("joint_limit_scale")),
+            "trunk_mass_offset": batch.get(embodiment_term("trunk_mass_offset")),
+        },
+        batch_size=batch.batch_size,
+    )
+
+
+class Collection:
+    """One dataset directory being filled (see the module docstring)."""
+
+    def __init__(self, cfg: CollectConfig) -> None:
+        self.cfg = cfg
+        self.root = Path(cfg.out_dir)
+        self.grid = CollectionGrid(**cfg.grid)
+        policy, state = load_policy(cfg.policy)
+        self.encoder = split_actor(policy)[0].module
+        self.latent_dim = int(state["config"].get("model", {}).get("latent_dim", 128))
+        self.window = 1  # the oracle needs no history: store each step's features only
+        if cfg.policy_kind == "adaptive":
+            policy, states = load_adaptive_policy(cfg.policy, cfg.adapter)
+            self.window = int(states["adapter"]["adapter_config"]["window"])
+        self.actor = policy
+        self.env_cfg, self.terms = training_setup(state, cfg)
+        self.split = split_trajectories(cfg.trajectories, cfg.val_fraction)
+        self.card = self._card()
+        self.storage = DatasetStorage(
+            self.root, self.split, cfg.steps, go2.NUM_JOINTS, self.latent_dim
+        )
+
+    def _card(self) -> dict:
+        cfg = asdict(self.cfg)
+        card = {
+            "config": cfg,
+            "policy": {"path": self.cfg.policy, "sha256": file_sha256(self.cfg.policy)},
+            "adapter": None,
+            "grid": self.grid.describe(),
+            "split": self.split,
+            "steps_per_trajectory": self.cfg.steps,
+            "latent_dim": self.latent_dim,
+            "env": self.env_cfg,
+            "nuisance_terms": self.terms,
+        }
+        if self.cfg.adapter:
+            card["adapter"] = {"path": self.cfg.adapter, "sha256": file_sha256(self.cfg.adapter)}
+        old_path = self.root / CARD
+        if old_path.is_file():
+            self._check_same(read_json(old_path, "dataset card"), card)
+        return card
+
+    def _check_same(self, old: dict, new: dict) -> None:
+        diff = [k for k in IDENTITY if old["config"].get(k) != new["config"].get(k)]
+        if old["policy"]["sha256"] != new["policy"]["sha256"]:
+            diff.append("policy (sha256 " + old["policy"]["sha256"][:12] + " on disk)")
+        if diff:
+            raise ValueError(
+                f"{self.root} holds a dataset made with different {diff}; "
+                "rerun with its settings to continue it, or pick a new out_dir"
+            )
+
+    def run(self) -> dict:
+        """Collect every unfinished trajectory; returns the final card."""
+        self.root.mkdir(parents=True, exist_ok=True)
+        done = set(self.storage.finished())
+        todo = [k for k in range(self.cfg.trajectories) if k not in done]
+        n = self.cfg.num_envs
+        self._write_card(0.0)
+        with tqdm(total=self.cfg.trajectories, initial=len(done), unit="traj") as bar:
+            for chunk in (todo[i : i + n] for i in range(0, len(todo), n)):
+                started = time.time()
+                self.storage.write(chunk, self.collect_chunk(chunk))
+                bar.update(len(chunk))
+                self._write_card(time.time() - started)
+        return read_json(self.root / CARD, "dataset card")
+
+    def collect_chunk(self, trajs: Sequence[int]) -> TensorDict:
+        """Roll the trajectories ``trajs`` in parallel; rows [len(trajs), steps]."""
+        n, steps = len(trajs), self.cfg.steps
+        terms = {**copy.deepcopy(self.terms), **self.grid.term_values(trajs)}
+        env_seed = self.cfg.seed * 1_000_003 + int(trajs[0])
+        env = make_env(n, env_seed, self.env_cfg, {"terms": terms}, nthread=self.cfg.threads)
+        env_cfg = dataclass_from_dict(Go2EnvConfig, self.env_cfg, "env")
+        env.append_transform(HistoryWindow.for_env_config(env_cfg, self.window))
+        torch.manual_seed(env_seed)
+        collector = Collector(
+            env,
+            self.actor,
+            frames_per_batch=n * min(self.cfg.batch_steps, steps),
+            total_frames=n * steps,
+            exploration_type=EXPLORATION[self.cfg.exploration],
+            trust_policy=True,
+            auto_register_policy_transforms=False,
+        )
+        parts = [step_rows(batch, self.encoder) for batch in collector]
+        collector.shutdown()
+        rows = torch.cat(parts, dim=1)[:, :steps]
+        rows.set("traj", torch.as_tensor(trajs, dtype=torch.int64)[:, None].expand(n, steps))
+        return rows
+
+    def _write_card(self, seconds: float) -> None:
+        """Rewrite the card with the counts so far (``seconds``: the chunk just written)."""
+        done = self.storage.finished()
+        finished = set(done)
+        counts = {
+            s: {
+                "trajectories": sum(k in finished for k in self.split[s]),
+                "steps": sum(k in finished for k in self.split[s]) * self.cfg.steps,
+            }
+            for s in self.split
+        }
+        card = dict(self.card)
+        old = self.root / CARD
+        previous = read_json(old, "card") if old.is_file() else {}
+        card["counts"] = {
+            "trajectories_finished": len(done),
+            "trajectories_planned": self.cfg.trajectories,
+            "steps_finished": len(done) * self.cfg.steps,
+            **counts,
+        }
+        card["commits"] = sorted(set(previous.get("commits", [])) | {git_commit()})
+        card["collect_seconds"] = round(previous.get("collect_seconds", 0.0) + seconds, 2)
+        card["progress_file"] = PROGRESS
+        write_json(old, card)
