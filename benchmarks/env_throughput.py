@@ -12,53 +12,30 @@ from __future__ import annotations
 import argparse
 import time
 
-import numpy as np
 import torch
 
 from embodyrl.envs import Go2Env
 
 
-def env_steps_per_s(env: Go2Env, steps: int) -> tuple[float, list[tuple[np.ndarray, ...]]]:
+def env_steps_per_s(env: Go2Env, steps: int) -> tuple[float, list]:
     """Random actions through TorchRL's rollout (specs, partial resets and all).
 
-    Also records every physics call (initial state, controls) so the bare side can replay
-    exactly the same physics.
+    Also records every physics call (start state, controls) through the backend's
+    ``recording()``, so the bare side can replay exactly the same physics.
     """
-    sim, calls = env.sim, []
-    step = sim.step
-
-    def recording_step(ctrl: torch.Tensor) -> None:
-        calls.append((sim._state.copy(), ctrl.double().numpy().copy()))
-        step(ctrl)
-
     env.rollout(5, break_when_any_done=False)
-    sim.step = recording_step
-    try:
+    with env.sim.recording() as calls:
         start = time.perf_counter()
         env.rollout(steps, break_when_any_done=False)
         elapsed = time.perf_counter() - start
-    finally:
-        del sim.step
     return steps * env.num_envs / elapsed, calls
 
 
-def bare_steps_per_s(env: Go2Env, calls: list[tuple[np.ndarray, ...]]) -> float:
-    """``mujoco.rollout`` alone, replaying the env's recorded states and controls."""
-    sim = env.sim
-    controls = [np.repeat(ctrl[:, None, :], sim.n_substeps, axis=1) for _, ctrl in calls]
+def bare_steps_per_s(env: Go2Env, calls: list) -> float:
+    """``mujoco.rollout`` alone (the backend's ``replay``) over the env's recorded steps."""
     start = time.perf_counter()
-    for (state, _), ctrl in zip(calls, controls, strict=True):
-        sim._runner.rollout(
-            sim.models,
-            sim._datas,
-            state,
-            ctrl,
-            skip_checks=True,
-            nstep=sim.n_substeps,
-            state=sim._out_state,
-            sensordata=sim._out_sensor,
-        )
-    return len(calls) * sim.num_envs / (time.perf_counter() - start)
+    env.sim.replay(calls)
+    return len(calls) * env.num_envs / (time.perf_counter() - start)
 
 
 def main() -> None:
