@@ -284,10 +284,20 @@ class Go2Env(EnvStateMixin, EnvBase):
             "projected_gravity": rotate_inverse(quat, _GRAVITY_DIR.expand(self.num_envs, 3)),
         }
 
-    def _check_action(self, action: torch.Tensor) -> None:
+    def step(self, tensordict: TensorDictBase) -> TensorDictBase:
+        """TorchRL's ``step``, with a wrong action shape named before its batch-size check."""
+        action = tensordict.get(keys.ACTION, None)
+        if isinstance(action, torch.Tensor):
+            self._check_action_shape(action)
+        return super().step(tensordict)
+
+    def _check_action_shape(self, action: torch.Tensor) -> None:
         expected = (self.num_envs, self.num_joints)
         if tuple(action.shape) != expected:
             raise ValueError(f"action has shape {tuple(action.shape)}, expected {expected}")
+
+    def _check_action(self, action: torch.Tensor) -> None:
+        self._check_action_shape(action)
         if not action.dtype.is_floating_point:
             raise TypeError(f"action must be a real floating tensor, got dtype {action.dtype}")
         finite = torch.isfinite(action).all(-1)

@@ -17,7 +17,8 @@ Layout (shapes: ``...`` any leading batch dims, ``J`` joints, ``D`` description 
 * ``URMACritic``: its own encoders, then an MLP over
   ``[feature, body_state, body_description, privileged]`` to one value.
 
-TensorDict keys follow ``docs/interfaces.md``.
+TensorDict keys come from :mod:`embodyrl.keys`; input sizes default to the env's own
+constants (:func:`URMAConfig.for_env` reads them from an observation spec).
 """
 
 from __future__ import annotations
@@ -32,20 +33,23 @@ from torch.nn import functional as F
 from torchrl.data import Bounded, Composite, TensorSpec
 from torchrl.modules import IndependentNormal, ProbabilisticActor, TanhNormal, ValueOperator
 
+from embodyrl import keys
+from embodyrl.envs.description import BODY_DESC_DIM, JOINT_DESC_DIM
+from embodyrl.envs.observation import BODY_STATE_DIM, JOINT_STATE_DIM, PRIVILEGED_DIM
 from embodyrl.modules.layers import HIDDEN_GAIN, mlp, orthogonal_linear, to_float32
 from embodyrl.modules.unique_rows import UniqueRows, per_unique_row
 
-# TensorDict keys (docs/interfaces.md).
-JOINT_DESCRIPTION_KEY = ("embodiment", "joint_description")
-BODY_DESCRIPTION_KEY = ("embodiment", "body_description")
-JOINT_LATENT_KEY = ("embodiment", "joint_latent")
-JOINT_STATE_KEY = "joint_state"
-BODY_STATE_KEY = "body_state"
-PRIVILEGED_KEY = "privileged"
-LOC_KEY = "loc"
-SCALE_KEY = "scale"
-ACTION_KEY = "action"
-STATE_VALUE_KEY = "state_value"
+# Short aliases of the shared keys, kept for existing imports.
+JOINT_DESCRIPTION_KEY = keys.JOINT_DESCRIPTION
+BODY_DESCRIPTION_KEY = keys.BODY_DESCRIPTION
+JOINT_LATENT_KEY = keys.JOINT_LATENT
+JOINT_STATE_KEY = keys.JOINT_STATE
+BODY_STATE_KEY = keys.BODY_STATE
+PRIVILEGED_KEY = keys.PRIVILEGED
+LOC_KEY = keys.LOC
+SCALE_KEY = keys.SCALE
+ACTION_KEY = keys.ACTION
+STATE_VALUE_KEY = keys.STATE_VALUE
 
 ACTION_MEAN_GAIN = 0.01
 LOG_STD_GAIN = 0.01  # small: the std starts near exp(init_log_std) for every description
@@ -55,13 +59,13 @@ TEMPERATURE_OFFSET = 0.015
 
 @dataclass
 class URMAConfig:
-    """Sizes and constants of the URMA actor and critic."""
+    """Sizes and constants of the URMA actor and critic (input sizes: the env's)."""
 
-    joint_desc_dim: int = 13
-    body_desc_dim: int = 1
-    joint_state_dim: int = 3
-    body_state_dim: int = 9
-    privileged_dim: int = 8
+    joint_desc_dim: int = JOINT_DESC_DIM
+    body_desc_dim: int = BODY_DESC_DIM
+    joint_state_dim: int = JOINT_STATE_DIM
+    body_state_dim: int = BODY_STATE_DIM
+    privileged_dim: int = PRIVILEGED_DIM
     latent_dim: int = 128  # d_z, per-joint description latent
     mask_dim: int = 64
     value_dim: int = 4
@@ -81,6 +85,18 @@ class URMAConfig:
             raise ValueError(f"init_temperature must exceed {TEMPERATURE_OFFSET}")
         if not self.log_std_min < self.log_std_max:
             raise ValueError("log_std_min must be below log_std_max")
+
+    @classmethod
+    def for_env(cls, observation_spec: Composite, **overrides) -> URMAConfig:
+        """A config whose input sizes are read from an env's observation spec."""
+        sizes = {
+            "joint_desc_dim": observation_spec[keys.JOINT_DESCRIPTION].shape[-1],
+            "body_desc_dim": observation_spec[keys.BODY_DESCRIPTION].shape[-1],
+            "joint_state_dim": observation_spec[keys.JOINT_STATE].shape[-1],
+            "body_state_dim": observation_spec[keys.BODY_STATE].shape[-1],
+            "privileged_dim": observation_spec[keys.PRIVILEGED].shape[-1],
+        }
+        return cls(**{**sizes, **overrides})
 
     @property
     def joint_feature_dim(self) -> int:

@@ -138,3 +138,47 @@ def test_change_for_missing_envs_fails_when_bound():
     env = make([EmbodimentChange(5, env_ids=[7], friction=0.5)])
     with pytest.raises(ValueError, match=r"env ids must lie in \[0, 2\)"):
         env.reset()
+
+
+def _snapshot(env: TransformedEnv) -> dict:
+    t, b = env.transform, env.base_env
+    return {
+        "offset": t.trunk_mass_offset.clone(),
+        "scale": t.joint_limit_scale.clone(),
+        "mass": b.body.trunk_mass.clone(),
+        "description": b.description()[1].clone(),
+        "model": [b.sim.env_model(i).body_mass.copy() for i in range(b.num_envs)],
+    }
+
+
+@pytest.mark.parametrize(
+    ("ids", "values", "exc", "message"),
+    [
+        ([-1], {"trunk_mass_offset": 5.0}, IndexError, r"in \[0, 4\), got \[-1\]"),
+        ([1.5], {"trunk_mass_offset": 5.0}, TypeError, "1.5"),
+        (["a"], {"trunk_mass_offset": 5.0}, TypeError, "'a'"),
+        ([1], {"trunk_mass_offset": 5.0, "kp_scale": 1e6}, ValueError, "kp_scale"),
+        ([1, 2], {"trunk_mass_offset": [1.0, 2.0, 3.0]}, ValueError, "3 rows.*2 env ids"),
+        ([3], {"trunk_mass_offset": 1e9}, ValueError, "trunk_mass"),
+    ],
+)
+def test_failed_set_values_writes_nothing(ids, values, exc, message):
+    env = make([], n=4)
+    env.reset()
+    before = _snapshot(env)
+    with pytest.raises(exc, match=message):
+        env.transform.set_values(ids, **values)
+    after = _snapshot(env)
+    for key in ("offset", "scale", "mass", "description"):
+        assert torch.equal(before[key], after[key]), key
+    for a, b in zip(before["model"], after["model"], strict=True):
+        assert (a == b).all()
+
+
+def test_set_values_takes_a_bool_mask():
+    env = make([], n=4)
+    env.reset()
+    env.transform.set_values(torch.tensor([True, False, True, False]), trunk_mass_offset=3.0)
+    assert env.transform.trunk_mass_offset[:, 0].tolist() == [3.0, 0.0, 3.0, 0.0]
+    masses = env.base_env.body.trunk_mass.tolist()
+    assert masses == pytest.approx([go2.TRUNK_MASS + 3.0, go2.TRUNK_MASS] * 2)

@@ -417,7 +417,14 @@ def test_wrong_action_shape_raises_stating_both_shapes(env4):
     with pytest.raises(ValueError, match=r"\(4, 12, 1\).*\(4, 12\)"):
         env4.step(td.set("action", torch.zeros(4, J, 1)))
     with pytest.raises(ValueError, match=r"\(3, 12\).*\(4, 12\)"):
-        env4._step(TensorDict({"action": torch.zeros(3, J)}, batch_size=[]))
+        env4.step(TensorDict({"action": torch.zeros(3, J)}, batch_size=[3]))
+
+
+@pytest.mark.parametrize("dtype", [torch.complex64, torch.long, torch.bool])
+def test_action_of_a_non_real_float_dtype_is_refused(env4, dtype):
+    td = env4.reset()
+    with pytest.raises(TypeError, match=f"real floating.*{dtype}"):
+        env4.step(td.set("action", torch.zeros(4, J, dtype=dtype)))
 
 
 @pytest.mark.parametrize(
@@ -433,6 +440,15 @@ def test_wrong_action_shape_raises_stating_both_shapes(env4):
         ({"gravity": torch.tensor([0.0, 0.0, float("inf")])}, "gravity"),
         ({"joint_range": torch.tensor(go2.JOINT_RANGES).flip(-1)}, "joint_range"),
         ({"leg_length": 0.3}, "leg_length"),
+        ({"trunk_mass": 1e9}, r"trunk_mass.*1e\+09.*\[1.0, 50.0\]"),
+        ({"kp": 1e6}, r"kp.*\[0.0, 200.0\]"),
+        ({"gravity": torch.tensor([0.0, 0.0, -1e4])}, r"gravity.*\[-30.0, 30.0\]"),
+        ({"torque_limit": 1e4}, "torque_limit.*multiple of the nominal"),
+        (
+            {"joint_range": torch.tensor(go2.JOINT_RANGES) * 2.0},
+            r"joint_range.*FL_hip lies outside its mechanical range \[-1.0472, 1.0472\]",
+        ),
+        ({"nominal": torch.full((J,), 3.0)}, "nominal.*FL_hip.*mechanical range"),
     ],
 )
 def test_bad_embodiment_values_raise_naming_the_field(env4, values, field):
@@ -450,6 +466,17 @@ def test_rejected_embodiment_change_leaves_everything_unchanged():
     assert (env.reset()["embodiment", "body_description"] == 0).all()
 
 
+def test_push_beyond_a_hard_kick_is_refused(env4):
+    with pytest.raises(ValueError, match=r"push.*100.*\[-5.0, 5.0\]"):
+        env4.push([0], [100.0, 0.0, 0.0])
+
+
+@pytest.mark.parametrize("n", ["abc", 2.5, 0, True])
+def test_bad_num_envs_names_the_value(n):
+    with pytest.raises(ValueError, match=f"num_envs must be an integer >= 1, got {n!r}"):
+        Go2Env(num_envs=n)
+
+
 def test_env_ids_out_of_range_raise(env4):
     with pytest.raises(IndexError):
         env4.set_embodiment([4], kp=30.0)
@@ -459,13 +486,16 @@ def test_env_ids_out_of_range_raise(env4):
 
 # ------------------------------------------------------------------------------- blow-up
 def _inject(env: Go2Env, kind: str, i: int) -> None:
-    sim = env.sim
+    """Corrupt env ``i``'s physics state (layout mjSTATE_FULLPHYSICS: time, qpos, qvel, ...)."""
+    state = env.sim.state_dict()
+    qpos_at, qvel_at = 1, 1 + env.sim.nq
     if kind == "nan_qpos":
-        sim._state[i, sim._qpos_at + 8] = np.nan
+        state["physics"][i, qpos_at + 8] = np.nan
     elif kind == "joint_qvel":
-        sim._state[i, sim._qvel_at + 8] = 1e9
+        state["physics"][i, qvel_at + 8] = 1e9
     elif kind == "trunk_qvel":
-        sim._state[i, sim._qvel_at + 2] = 1e9  # straight up: no contact, no MuJoCo warning
+        state["physics"][i, qvel_at + 2] = 1e9  # straight up: no contact, no MuJoCo warning
+    env.sim.load_state_dict(state)
 
 
 @pytest.mark.parametrize("kind", ["nan_qpos", "joint_qvel", "trunk_qvel"])

@@ -93,6 +93,19 @@ def test_default_config_sizes():
     assert count_parameters(actor) > 0 and count_parameters(critic) > 0
 
 
+def test_default_sizes_are_the_envs_and_for_env_reads_them_from_its_spec():
+    from embodyrl.envs import Go2Env
+
+    env = Go2Env(num_envs=2, seed=0)
+    assert URMAConfig.for_env(env.observation_spec) == URMAConfig()
+    cfg = URMAConfig.for_env(env.observation_spec, latent_dim=16)
+    assert cfg.latent_dim == 16
+    actor, critic = make_urma_actor(cfg), make_urma_critic(cfg)
+    td = env.reset()
+    assert actor(td.clone())["action"].shape == (2, 12)
+    assert critic(td)["state_value"].shape == (2, 1)
+
+
 @pytest.mark.parametrize("num_joints", [8, 16, 1])
 def test_any_number_of_joints(actor, critic, num_joints):
     td = make_td(batch=(4,), num_joints=num_joints)
