@@ -32,7 +32,7 @@ def env_only_fps(trainer: PPOTrainer, steps: int) -> float:
 
 def ppo_fps(trainer: PPOTrainer, iterations: int) -> tuple[float, float, float]:
     """(end-to-end frames/s, collect frames/s, learner seconds per iteration)."""
-    collector = trainer._collector()
+    collector = trainer.collector
     collect_s = learn_s = frames = 0.0
     t0 = time.perf_counter()
     for i, data in enumerate(collector):

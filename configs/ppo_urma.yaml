@@ -52,15 +52,20 @@ eval:
   video_steps: 250          # control steps (5 s), rendered every 2nd step
 
 checkpoint:
-  every: 10
+  every: 10                 # iterations between checkpoints (also one before the first, one at the end)
   keep_last: 3
+
+blowup:                     # physics blow-ups (env resets per env step)
+  warn_rate: 0.01           # warn when an iteration reaches this rate
+  fail_after: 20            # stop (after a checkpoint) when it persists this many iterations (0: never)
 
 logging:
   project: embodyrl
   wandb_mode: offline       # offline | online | disabled
 
 hydra:
-  run:
-    dir: runs/${run_name}/${now:%Y-%m-%d_%H-%M-%S}
+  run:                      # a resumed run stays in its own folder (resolvers: recipes/ppo_urma.py)
+    dir: ${resumed_dir:${resume},runs/${run_name}/${now:%Y-%m-%d_%H-%M-%S}}
+  output_subdir: ${unless_resume:${resume},.hydra}
   job:
     chdir: false

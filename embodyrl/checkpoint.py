@@ -1,153 +1,105 @@
-"""Checkpoints that survive a kill mid-save, a rolling checkpoint directory, and RNG capture.
+"""Checkpoints that cannot run code, survive a kill mid-save, and roll over.
 
-``save_checkpoint`` writes to a temporary file in the target directory, fsyncs it and moves it
-into place with ``os.replace``: a reader sees either the old file or the new one, never half a
-file. ``CheckpointManager`` keeps ``ckpt_{iteration:06d}.pt`` files plus ``latest.pt``.
-``rng_state``/``set_rng_state`` capture torch (CPU and CUDA), NumPy's global and Python's
-``random`` generators in a form that ``torch.load(weights_only=True)`` accepts.
+:func:`save_checkpoint` writes through :func:`embodyrl.io.atomic_write` (old file or new file,
+never half a file). :func:`load_checkpoint` reads with ``torch.load(weights_only=True)``:
+tensors, containers and plain values load; anything a pickle would have to import (and so
+could run) is refused before it runs, with a :class:`CheckpointError` that names the file.
+Old checkpoints holding arbitrary objects load only through the explicit ``trusted=True``.
+``CheckpointManager`` keeps ``ckpt_{iteration:06d}.pt`` files plus ``latest.pt``.
+
+Not ``torchrl.checkpoint.Checkpoint``: that writes a directory (or ZIP) of components with a
+JSON manifest, while runs, model cards and the committed ``artifacts/*/policy.pt`` use one
+``torch.save`` dict per file. Process RNGs go through ``torchrl.checkpoint.GlobalRNGState``.
 """
 
 from __future__ import annotations
 
 import os
-import random
+import pickle
 import re
 import shutil
-import tempfile
-import warnings
+import zipfile
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import torch
+from torchrl.checkpoint import CheckpointError
+
+from embodyrl.io import atomic_write, remove_stale_temps
 
 __all__ = [
+    "CheckpointError",
     "CheckpointManager",
     "load_checkpoint",
-    "rng_state",
     "save_checkpoint",
-    "set_rng_state",
 ]
 
 _CKPT_RE = re.compile(r"^ckpt_(\d+)\.pt$")
 LATEST = "latest.pt"
 
 
-def _fsync_dir(path: Path) -> None:
-    """Persist a rename on POSIX (best effort; directories cannot be opened on Windows)."""
-    try:
-        fd = os.open(path, os.O_RDONLY)
-    except OSError:
-        return
-    try:
-        os.fsync(fd)
-    except OSError:
-        pass
-    finally:
-        os.close(fd)
-
-
-def _temp_path(path: Path) -> Path:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    os.close(fd)
-    return Path(tmp)
-
-
 def save_checkpoint(path: str | os.PathLike, state: dict) -> Path:
     """Atomically ``torch.save`` ``state`` to ``path`` (parent directories are created).
 
-    The data goes to a temporary file next to ``path``, is fsynced, then replaces ``path``. If
-    anything fails (or the process is killed) before the replace, the previous file at ``path``
-    is untouched and the temporary file is removed (on an exception) or left as a hidden
-    ``.<name>.*.tmp`` file (on a kill).
+    An ``OSError`` (read-only folder, full disk) becomes one :class:`CheckpointError` naming
+    the file; the previous file at ``path`` is untouched.
     """
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = _temp_path(path)
     try:
-        with tmp.open("wb") as f:
-            torch.save(state, f)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-    _fsync_dir(path.parent)
-    return path
+        path.parent.mkdir(parents=True, exist_ok=True)
+        return atomic_write(path, lambda f: torch.save(state, f))
+    except OSError as e:
+        raise CheckpointError(
+            f"could not write checkpoint {path}: {e.strerror or e} "
+            "(is the run folder writable and the disk not full?); the previous checkpoint "
+            "is kept"
+        ) from None
 
 
 def load_checkpoint(
-    path: str | os.PathLike, map_location: Any = "cpu", *, weights_only: bool = True
+    path: str | os.PathLike, map_location: Any = "cpu", *, trusted: bool = False
 ) -> dict:
-    """Load a checkpoint written by :func:`save_checkpoint`.
+    """Load a checkpoint dict safely (``torch.load(weights_only=True)``).
 
-    ``weights_only=True`` (torch's safe loader) accepts tensors, containers and plain Python
-    values, which covers module/optimizer ``state_dict()``s and :func:`rng_state`; pass
-    ``weights_only=False`` for checkpoints holding arbitrary (trusted) objects.
+    ``trusted=True`` unpickles anything (it can run code): only for old checkpoints from a
+    source you trust. Missing, empty, truncated or corrupt files and files that would need
+    ``trusted=True`` raise one error that names the file.
     """
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"checkpoint not found: {path}")
-    state = torch.load(path, map_location=map_location, weights_only=weights_only)
+    if path.stat().st_size == 0:
+        raise CheckpointError(f"checkpoint {path} is empty (0 bytes): not a checkpoint")
+    try:
+        state = torch.load(path, map_location=map_location, weights_only=not trusted)
+    except pickle.UnpicklingError as e:
+        if not trusted and "weights_only" in str(e).lower().replace(" ", "_"):
+            raise CheckpointError(
+                f"refusing to load checkpoint {path}: it holds objects that only a full unpickle "
+                f"could build, which can run arbitrary code ({_first_line(e)}). Nothing was "
+                "executed. If you wrote this file yourself, load it with trusted=True."
+            ) from None
+        raise CheckpointError(f"checkpoint {path} is corrupt: {_first_line(e)}") from None
+    except (EOFError, OSError, RuntimeError, zipfile.BadZipFile, ValueError) as e:
+        raise CheckpointError(
+            f"checkpoint {path} is truncated or corrupt ({type(e).__name__}: {_first_line(e)})"
+        ) from None
     if not isinstance(state, dict):
-        raise TypeError(f"checkpoint {path} holds a {type(state).__name__}, expected a dict")
+        raise CheckpointError(f"checkpoint {path} holds a {type(state).__name__}, expected a dict")
     return state
 
 
-def rng_state() -> dict:
-    """The states of torch (CPU, and CUDA when available), NumPy's global and ``random``."""
-    np_state = np.random.get_state()
-    state = {
-        "torch": torch.get_rng_state(),
-        "numpy": {
-            "bit_generator": np_state[0],
-            "key": torch.from_numpy(np_state[1].astype(np.int64)),
-            "pos": int(np_state[2]),
-            "has_gauss": int(np_state[3]),
-            "cached_gaussian": float(np_state[4]),
-        },
-        "python": random.getstate(),
-    }
-    if torch.cuda.is_available():
-        state["torch_cuda"] = torch.cuda.get_rng_state_all()
-    return state
-
-
-def set_rng_state(state: dict) -> None:
-    """Restore the generators captured by :func:`rng_state` (missing entries are skipped)."""
-    if "torch" in state:
-        torch.set_rng_state(torch.as_tensor(state["torch"], dtype=torch.uint8).cpu())
-    if "torch_cuda" in state:
-        if torch.cuda.is_available():
-            torch.cuda.set_rng_state_all([s.cpu() for s in state["torch_cuda"]])
-        else:
-            warnings.warn(
-                "checkpoint has a CUDA RNG state but CUDA is unavailable; skipped", stacklevel=2
-            )
-    if "numpy" in state:
-        s = state["numpy"]
-        key = s["key"]
-        key = key.numpy() if isinstance(key, torch.Tensor) else np.asarray(key)
-        np.random.set_state(
-            (
-                s["bit_generator"],
-                key.astype(np.uint32),
-                int(s["pos"]),
-                int(s["has_gauss"]),
-                float(s["cached_gaussian"]),
-            )
-        )
-    if "python" in state:
-        version, internal, gauss = state["python"]
-        random.setstate((int(version), tuple(int(v) for v in internal), gauss))
+def _first_line(error: BaseException) -> str:
+    text = str(error).strip()
+    return text.splitlines()[0] if text else type(error).__name__
 
 
 class CheckpointManager:
     """A directory of ``ckpt_{iteration:06d}.pt`` files plus ``latest.pt``.
 
     Args:
-        dir: checkpoint directory; created if needed.
+        dir: checkpoint directory; created if needed (stale temp files of killed saves in it
+            are removed).
         keep_last: how many numbered checkpoints to keep (the oldest iterations are deleted
             first; the checkpoint just saved is never deleted). ``None`` keeps all of them.
     """
@@ -157,6 +109,7 @@ class CheckpointManager:
             raise ValueError(f"keep_last must be >= 1 or None, got {keep_last}")
         self.dir = Path(dir)
         self.dir.mkdir(parents=True, exist_ok=True)
+        remove_stale_temps(self.dir)
         self.keep_last = keep_last
 
     def path_for(self, iteration: int) -> Path:
@@ -174,26 +127,13 @@ class CheckpointManager:
     def save(self, state: dict, iteration: int) -> Path:
         """Save ``state`` as iteration ``iteration``, point ``latest.pt`` at it, prune."""
         path = save_checkpoint(self.path_for(iteration), state)
-        self._update_latest(path)
+        try:
+            with path.open("rb") as src:
+                atomic_write(self.dir / LATEST, lambda f: shutil.copyfileobj(src, f))
+        except OSError as e:
+            raise CheckpointError(f"could not update {self.dir / LATEST}: {e}") from None
         self._prune(keep=path)
         return path
-
-    def _update_latest(self, path: Path) -> None:
-        latest = self.dir / LATEST
-        tmp = _temp_path(latest)
-        try:
-            tmp.unlink()
-            try:
-                os.link(path, tmp)  # a second name for the same bytes: no copy
-            except OSError:
-                shutil.copyfile(path, tmp)
-                with tmp.open("rb+") as f:
-                    os.fsync(f.fileno())
-            os.replace(tmp, latest)
-        except BaseException:
-            tmp.unlink(missing_ok=True)
-            raise
-        _fsync_dir(self.dir)
 
     def _prune(self, keep: Path) -> None:
         if self.keep_last is None:
@@ -211,9 +151,14 @@ class CheckpointManager:
         ckpts = self.checkpoints()
         return ckpts[-1] if ckpts else None
 
-    def load_latest(self, map_location: Any = "cpu", *, weights_only: bool = True) -> dict | None:
-        """Load :meth:`latest`, or return ``None`` when there is no checkpoint yet."""
-        path = self.latest()
-        if path is None:
-            return None
-        return load_checkpoint(path, map_location, weights_only=weights_only)
+    def load_latest(self, map_location: Any = "cpu") -> dict | None:
+        """The newest checkpoint that loads (``latest.pt``, then the numbered ones, newest
+        first), or ``None`` when there is none."""
+        candidates = [self.dir / LATEST, *reversed(self.checkpoints())]
+        for path in candidates:
+            if path.is_file():
+                try:
+                    return load_checkpoint(path, map_location)
+                except CheckpointError:
+                    continue
+        return None

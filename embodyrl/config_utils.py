@@ -31,8 +31,10 @@ def dataclass_from_dict(cls: type[T], values: Mapping[str, Any] | None, where: s
     fields = {f.name: f for f in dataclasses.fields(cls)}
     unknown = sorted(set(values) - set(fields))
     if unknown:
+        given = ", ".join(f"{where + '.' if where else ''}{k}={values[k]!r}" for k in unknown)
         raise ValueError(
-            f"unknown config keys {unknown} in {where or cls.__name__}; allowed: {sorted(fields)}"
+            f"unknown config keys {unknown} in {where or cls.__name__} ({given}); "
+            f"allowed: {sorted(fields)}"
         )
     hints = typing.get_type_hints(cls)
     kwargs = {}

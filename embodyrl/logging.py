@@ -1,29 +1,31 @@
-"""Run logging: a CSV file that is always written, plus an optional Weights & Biases run.
+"""Run logging: one ``metrics.csv`` table that is always written, plus a W&B run through
+``torchrl.record.loggers.WandbLogger`` (offline by default).
 
 ``RunLogger`` owns one run directory::
 
     run_dir/
         metrics.csv      # "step" + one column per metric key, flushed after every row
-        config.yaml      # the run config (config.json when PyYAML is missing)
+        config.yaml      # the run config (written once; a resume never rewrites it)
         wandb_id.txt     # the W&B run id, reused by ``resume=True``
         wandb/           # W&B files (offline runs: ``wandb sync run_dir/wandb/offline-run-*``)
         videos/          # GIFs written by ``log_video``
 
-W&B defaults to offline mode, which never logs in and never touches the network; the data is
-uploaded later with ``wandb sync``. ``wandb_mode="disabled"`` skips W&B entirely (it is not even
-imported).
+Why the table is ours: torchrl's ``CSVLogger`` writes one ``scalars/<name>.csv`` file per
+metric, while the learning-curve plots (``embodyrl.eval.plots``) and users read one table with
+a row per iteration. Why GIFs are written here: ``WandbLogger.log_video`` needs moviepy and
+``CSVLogger``'s mp4 needs torchcodec, neither of which the project installs; the GIF goes to
+W&B through ``WandbLogger.log_metrics`` as a ``wandb.Video``.
 """
 
 from __future__ import annotations
 
 import csv
-import json
+import io
 import math
 import numbers
 import os
 import re
 import secrets
-import tempfile
 import warnings
 from collections.abc import Mapping
 from pathlib import Path
@@ -32,6 +34,9 @@ from typing import Any
 import numpy as np
 import torch
 
+from embodyrl.config_utils import to_plain
+from embodyrl.io import atomic_write
+
 __all__ = ["RunLogger", "WANDB_MODES", "write_gif"]
 
 WANDB_MODES = ("offline", "online", "disabled")
@@ -39,53 +44,6 @@ WANDB_MODES = ("offline", "online", "disabled")
 _METRICS_FILE = "metrics.csv"
 _WANDB_ID_FILE = "wandb_id.txt"
 _STEP = "step"
-
-
-def _atomic_write_text(path: Path, text: str) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as f:
-            f.write(text)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
-def _plain(obj: Any) -> Any:
-    """Turn a config into YAML/JSON-safe builtins (dicts, lists, str, numbers, None)."""
-    if isinstance(obj, Mapping):
-        return {str(k): _plain(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple, set, frozenset)):
-        return [_plain(v) for v in obj]
-    if isinstance(obj, (bool, str)) or obj is None:
-        return obj
-    if isinstance(obj, torch.Tensor):
-        return obj.item() if obj.numel() == 1 else obj.tolist()
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    if isinstance(obj, np.generic):
-        return obj.item()
-    if isinstance(obj, numbers.Integral):
-        return int(obj)
-    if isinstance(obj, numbers.Real):
-        return float(obj)
-    if isinstance(obj, os.PathLike):
-        return os.fspath(obj)
-    return str(obj)
-
-
-def _to_container(config: Any) -> Any:
-    """Resolve an OmegaConf/Hydra config into plain containers; leave anything else as is."""
-    try:
-        from omegaconf import DictConfig, ListConfig, OmegaConf
-    except ImportError:  # pragma: no cover - omegaconf ships with hydra-core
-        return config
-    if isinstance(config, (DictConfig, ListConfig)):
-        return OmegaConf.to_container(config, resolve=True)
-    return config
 
 
 def _metric_key(key: Any) -> str:
@@ -98,19 +56,11 @@ def _metric_key(key: Any) -> str:
 def _scalar(key: str, value: Any) -> float | int | None:
     if value is None:
         return None
-    if isinstance(value, torch.Tensor):
-        if value.numel() != 1:
-            raise ValueError(
-                f"metric {key!r} must be a scalar, got a tensor of shape {tuple(value.shape)}"
-            )
-        return float(value.detach().cpu().item())
-    if isinstance(value, np.ndarray):
-        if value.size != 1:
-            raise ValueError(
-                f"metric {key!r} must be a scalar, got an array of shape {value.shape}"
-            )
+    if isinstance(value, torch.Tensor | np.ndarray):
+        if value.size != 1 if isinstance(value, np.ndarray) else value.numel() != 1:
+            raise ValueError(f"metric {key!r} must be a scalar, got shape {tuple(value.shape)}")
         return float(value.item())
-    if isinstance(value, (bool, np.bool_)):
+    if isinstance(value, bool | np.bool_):
         return int(value)
     if isinstance(value, numbers.Integral):
         return int(value)
@@ -119,12 +69,8 @@ def _scalar(key: str, value: Any) -> float | int | None:
     raise TypeError(f"metric {key!r} must be a number or a scalar tensor, got {type(value)!r}")
 
 
-def _format(value: float | int | None) -> str:
-    if value is None:
-        return ""
-    if isinstance(value, float):
-        return repr(value)  # shortest round-trip representation; "nan"/"inf" parse back
-    return str(value)
+def _format(value: float | int) -> str:
+    return repr(value) if isinstance(value, float) else str(value)  # round-trips, nan/inf too
 
 
 def _row_step(row: Mapping[str, str]) -> float:
@@ -139,26 +85,21 @@ class RunLogger:
 
     Args:
         run_dir: directory of this run; created if needed.
-        config: the run config (dict, or an OmegaConf/Hydra config), written to
-            ``run_dir/config.yaml`` and passed to W&B.
+        config: the run config (dict or OmegaConf), written to ``run_dir/config.yaml`` (unless
+            resuming a run that has one) and passed to W&B.
         project: W&B project.
         run_name: W&B display name (defaults to the run directory's name).
         wandb_mode: ``"offline"`` (default; no login, no network), ``"online"`` or
             ``"disabled"`` (no W&B at all; the CSV is still written).
         resume: continue an earlier run in the same ``run_dir``: append to its CSV (keeping its
-            columns) and resume the W&B run whose id is stored in ``run_dir/wandb_id.txt``.
-            Call :meth:`truncate_after` with the step of the checkpoint you restart from to drop
-            the rows logged after it.
-        wandb_settings: extra ``wandb.Settings`` fields (defaults: ``silent=True``,
-            ``console="off"``).
-        wandb_kwargs: extra keyword arguments for ``wandb.init`` (``tags``, ``group``,
-            ``entity``, ...).
+            columns) and resume the W&B run whose id is in ``run_dir/wandb_id.txt``. Call
+            :meth:`truncate_after` with the step of the checkpoint you restart from.
+        wandb_settings: extra ``wandb.Settings`` fields (defaults: silent, no console capture).
 
-    Each :meth:`log` call writes one CSV row and flushes it, so a killed run loses nothing that
-    was logged. A metric key seen for the first time widens the CSV header (the file is
-    rewritten with the new header; cells of other rows are left empty). W&B receives the step as
-    the ``"step"`` metric, used as x axis for every other metric, instead of W&B's own
-    monotonic ``_step``; so a resumed run that re-logs earlier steps is not dropped by W&B.
+    Each :meth:`log` call writes one CSV row and flushes it. A new metric key widens the CSV
+    header (the file is rewritten atomically). W&B gets each metric against a step metric of
+    its group (torchrl's ``<prefix>/step``), not W&B's own ``_step``, so a resumed run that
+    re-logs steps after its checkpoint is not dropped.
     """
 
     def __init__(
@@ -171,7 +112,6 @@ class RunLogger:
         wandb_mode: str = "offline",
         resume: bool = False,
         wandb_settings: Mapping[str, Any] | None = None,
-        wandb_kwargs: Mapping[str, Any] | None = None,
     ) -> None:
         if wandb_mode not in WANDB_MODES:
             raise ValueError(
@@ -179,24 +119,26 @@ class RunLogger:
             )
         self.run_dir = Path(run_dir)
         self.run_dir.mkdir(parents=True, exist_ok=True)
-        self.wandb_mode = wandb_mode
         self.resume = resume
-        self.config = _plain(_to_container(config)) if config is not None else {}
+        self.config = to_plain(config) if config is not None else {}
         self._closed = False
         self._file = None
-        self.wandb_run = None
+        self._wandb = None
         self.wandb_id: str | None = None
+        self.config_path = self.run_dir / "config.yaml"
+        if not (resume and self.config_path.exists()):
+            import yaml
 
-        self.config_path = self._write_config(self.config)
+            atomic_write(self.config_path, yaml.safe_dump(self.config, sort_keys=False))
         self._open_csv()
         if wandb_mode != "disabled":
             try:
-                self._init_wandb(project, run_name, wandb_settings, wandb_kwargs)
+                self._init_wandb(project, run_name, wandb_mode, wandb_settings)
             except BaseException:
                 self._file.close()
                 raise
 
-    # ------------------------------------------------------------------ files
+    # ------------------------------------------------------------------ csv
 
     @property
     def csv_path(self) -> Path:
@@ -206,17 +148,6 @@ class RunLogger:
     def fieldnames(self) -> list[str]:
         """CSV columns: ``"step"`` then the metric keys in the order they first appeared."""
         return list(self._fieldnames)
-
-    def _write_config(self, config: dict) -> Path:
-        try:
-            import yaml
-        except ImportError:  # pragma: no cover - PyYAML ships with hydra-core
-            path = self.run_dir / "config.json"
-            _atomic_write_text(path, json.dumps(config, indent=2) + "\n")
-            return path
-        path = self.run_dir / "config.yaml"
-        _atomic_write_text(path, yaml.safe_dump(config, sort_keys=False))
-        return path
 
     def _open_csv(self) -> None:
         path = self.csv_path
@@ -229,17 +160,13 @@ class RunLogger:
                     raise ValueError(f"{path} does not look like a RunLogger CSV (header {header})")
                 self._fieldnames = header
             self._file = path.open("a", newline="", encoding="utf-8")
-        else:
-            if path.exists() and path.stat().st_size > 0:
-                warnings.warn(
-                    f"{path} exists and resume=False: starting a new metrics file", stacklevel=3
-                )
-            self._file = path.open("w", newline="", encoding="utf-8")
-            self._writer().writeheader()
-            self._file.flush()
-
-    def _writer(self) -> csv.DictWriter:
-        return csv.DictWriter(self._file, fieldnames=self._fieldnames, restval="")
+            return
+        if path.exists() and path.stat().st_size > 0:
+            warnings.warn(
+                f"{path} exists and resume=False: starting a new metrics file", stacklevel=3
+            )
+        self._file = None
+        self._rewrite_csv([])
 
     def _read_rows(self) -> list[dict[str, str]]:
         with self.csv_path.open(newline="", encoding="utf-8") as f:
@@ -247,30 +174,20 @@ class RunLogger:
 
     def _rewrite_csv(self, rows: list[Mapping[str, str]]) -> None:
         """Atomically replace the CSV with ``rows`` under the current header."""
-        self._file.close()
-        fd, tmp = tempfile.mkstemp(dir=self.run_dir, prefix=f".{_METRICS_FILE}.", suffix=".tmp")
+        if self._file is not None:
+            self._file.close()
+        text = io.StringIO(newline="")
+        writer = csv.DictWriter(text, self._fieldnames, restval="", extrasaction="ignore")
+        writer.writeheader()
+        writer.writerows(rows)
         try:
-            with os.fdopen(fd, "w", newline="", encoding="utf-8") as f:
-                w = csv.DictWriter(
-                    f, fieldnames=self._fieldnames, restval="", extrasaction="ignore"
-                )
-                w.writeheader()
-                w.writerows(rows)
-                f.flush()
-                os.fsync(f.fileno())
-            os.replace(tmp, self.csv_path)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
+            atomic_write(self.csv_path, text.getvalue())
         finally:
             self._file = self.csv_path.open("a", newline="", encoding="utf-8")
 
     def truncate_after(self, step: int) -> int:
-        """Drop the CSV rows with ``step >= step``; returns how many were dropped.
-
-        Use it when resuming from a checkpoint taken at ``step``: the rows the killed run logged
-        after that checkpoint are logged again by the resumed run.
-        """
+        """Drop the CSV rows with ``step >= step``; returns how many were dropped (the rows a
+        killed run logged after the checkpoint it resumes from)."""
         self._check_open()
         self._file.flush()
         rows = self._read_rows()
@@ -281,49 +198,44 @@ class RunLogger:
 
     # ------------------------------------------------------------------ wandb
 
-    def _init_wandb(self, project, run_name, wandb_settings, wandb_kwargs) -> None:
+    def _init_wandb(self, project, run_name, mode, wandb_settings) -> None:
         os.environ.setdefault("WANDB_SILENT", "true")
         import wandb
+        from torchrl.record.loggers import WandbLogger
 
         id_file = self.run_dir / _WANDB_ID_FILE
         run_id = None
-        if self.resume:
-            if id_file.exists():
-                run_id = id_file.read_text(encoding="utf-8").strip() or None
-            if run_id is None:
-                warnings.warn(
-                    f"resume=True but no W&B run id in {id_file}; starting a new W&B run",
-                    stacklevel=3,
-                )
+        if self.resume and id_file.exists():
+            run_id = id_file.read_text(encoding="utf-8").strip() or None
+        if self.resume and run_id is None:
+            warnings.warn(f"resume=True but no W&B run id in {id_file}; new W&B run", stacklevel=3)
         if run_id is None:
             run_id = secrets.token_hex(4)
-            _atomic_write_text(id_file, run_id + "\n")
+            atomic_write(id_file, run_id + "\n")
         self.wandb_id = run_id
-
-        settings = {"silent": True, "console": "off"}
-        settings.update(wandb_settings or {})
-        kwargs = dict(
-            project=project,
-            name=run_name or self.run_dir.resolve().name,
-            dir=str(self.run_dir),
-            mode=self.wandb_mode,
+        # offline=False: torchrl would set WANDB_MODE=dryrun for the whole process; the mode
+        # goes to wandb.init instead.
+        self._wandb = WandbLogger(
+            exp_name=run_name or self.run_dir.resolve().name,
+            save_dir=str(self.run_dir),
             id=run_id,
-            resume="allow" if self.resume else None,
+            project=project,
+            mode=mode,
             config=self.config,
-            settings=wandb.Settings(**settings),
+            settings=wandb.Settings(**{"silent": True, "console": "off", **(wandb_settings or {})}),
+            log_env_packages=False,
         )
-        kwargs.update(wandb_kwargs or {})
-        run = wandb.init(**kwargs)
-        run.define_metric(_STEP)
-        run.define_metric("*", step_metric=_STEP)
-        self.wandb_run = run
+
+    @property
+    def wandb_run(self):
+        """The live ``wandb`` run (``None`` when disabled or closed)."""
+        return None if self._wandb is None else self._wandb.experiment
 
     @property
     def wandb_dir(self) -> Path | None:
         """The directory of this W&B run (``run_dir/wandb/offline-run-...`` when offline)."""
-        if self.wandb_run is None:
-            return None
-        return Path(self.wandb_run.dir).parent
+        run = self.wandb_run
+        return None if run is None else Path(run.dir).parent
 
     # ------------------------------------------------------------------ logging
 
@@ -351,40 +263,35 @@ class RunLogger:
             rows = self._read_rows()
             self._fieldnames.extend(new)
             self._rewrite_csv(rows)
-        self._writer().writerow({_STEP: step, **{k: _format(v) for k, v in values.items()}})
+        row = {_STEP: step, **{k: _format(v) for k, v in values.items()}}
+        csv.DictWriter(self._file, self._fieldnames, restval="").writerow(row)
         self._file.flush()
-        if self.wandb_run is not None:
-            self.wandb_run.log({**values, _STEP: step})
+        if self._wandb is not None:
+            self._wandb.log_metrics(values, step=step)
 
     def log_video(
         self, frames: np.ndarray, step: int, fps: int = 25, key: str = "eval/video"
     ) -> Path | None:
-        """Save ``frames`` ([T, H, W, 3] uint8) as ``run_dir/videos/<key>_<step>.gif``, log it.
-
-        The GIF is written with Pillow (no moviepy/imageio needed) and then logged to W&B from
-        that file. Any failure becomes a warning and returns ``None``: a video never stops a
-        training run.
-        """
+        """Save ``frames`` ([T, H, W, 3] uint8) as ``run_dir/videos/<key>_<step>.gif`` and log
+        it to W&B. Any failure becomes a warning and returns ``None``: a video never stops a
+        training run."""
         self._check_open()
+        video_dir = self.run_dir / "videos"
+        name = f"{re.sub(r'[^A-Za-z0-9_.-]+', '_', key)}_{int(step):09d}.gif"
         try:
-            path = self._write_gif(frames, int(step), fps, key)
+            video_dir.mkdir(exist_ok=True)
+            path = write_gif(frames, video_dir / name, fps)
         except Exception as e:  # never crash a run over a video
             warnings.warn(f"could not write video {key!r} at step {step}: {e!r}", stacklevel=2)
             return None
-        if self.wandb_run is not None:
+        if self._wandb is not None:
             try:
                 import wandb
 
-                self.wandb_run.log({key: wandb.Video(str(path)), _STEP: int(step)})
+                self._wandb.log_metrics({key: wandb.Video(str(path))}, step=int(step))
             except Exception as e:
                 warnings.warn(f"could not log video {path} to W&B: {e!r}", stacklevel=2)
         return path
-
-    def _write_gif(self, frames: Any, step: int, fps: int, key: str) -> Path:
-        video_dir = self.run_dir / "videos"
-        video_dir.mkdir(exist_ok=True)
-        path = video_dir / f"{re.sub(r'[^A-Za-z0-9_.-]+', '_', key)}_{step:09d}.gif"
-        return write_gif(frames, path, fps)
 
     # ------------------------------------------------------------------ lifetime
 
@@ -397,9 +304,9 @@ class RunLogger:
             if self._file is not None:
                 self._file.close()
         finally:
-            run, self.wandb_run = self.wandb_run, None
-            if run is not None:
-                run.finish(exit_code=exit_code)
+            logger, self._wandb = self._wandb, None
+            if logger is not None:
+                logger.experiment.finish(exit_code=exit_code)
 
     def __enter__(self) -> RunLogger:
         return self
@@ -415,7 +322,7 @@ class RunLogger:
 
 def write_gif(frames: Any, path: str | os.PathLike, fps: int = 25) -> Path:
     """Write ``frames`` ([T, H, W, C] with C in 1, 3, 4; uint8, or floats in [0, 1] or
-    [0, 255]) as a looping GIF with Pillow. Returns the path."""
+    [0, 255]) as a looping GIF with Pillow (atomically). Returns the path."""
     from PIL import Image
 
     if isinstance(frames, torch.Tensor):
@@ -430,12 +337,10 @@ def write_gif(frames: Any, path: str | os.PathLike, fps: int = 25) -> Path:
     if frames.shape[-1] == 1:
         frames = np.repeat(frames, 3, axis=-1)
     images = [Image.fromarray(f) for f in frames[..., :3]]
-    path = Path(path)
-    images[0].save(
+    duration = max(1, round(1000 / max(fps, 1)))
+    return atomic_write(
         path,
-        save_all=True,
-        append_images=images[1:],
-        duration=max(1, round(1000 / max(fps, 1))),
-        loop=0,
+        lambda f: images[0].save(
+            f, format="GIF", save_all=True, append_images=images[1:], duration=duration, loop=0
+        ),
     )
-    return path

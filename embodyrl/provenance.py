@@ -26,8 +26,9 @@ LINEAGE_COUNTERS = ("iteration", "frames", "wall_clock_s", "resumes")
 def lineage(state: Mapping[str, Any], max_depth: int = 10) -> list[dict[str, Any]]:
     """This run and the runs it was started from (``init_from``), newest first: each with
     its run name, the checkpoint it started from and its ``LINEAGE_COUNTERS``. A missing
-    ancestor ends the chain with an entry whose ``missing`` is True."""
-    import torch
+    ancestor ends the chain with an entry whose ``missing`` is True. Ancestors are read with
+    the safe loader."""
+    from embodyrl.checkpoint import load_checkpoint
 
     chain: list[dict[str, Any]] = []
     while True:
@@ -39,5 +40,5 @@ def lineage(state: Mapping[str, Any], max_depth: int = 10) -> list[dict[str, Any
         if not Path(parent).is_file():
             chain.append({"run_name": str(parent), "missing": True})
             return chain
-        state = torch.load(parent, map_location="cpu", weights_only=False)
+        state = load_checkpoint(parent)
         chain[-1]["init_from"] = str(parent)

@@ -4,7 +4,12 @@ python recipes/ppo_urma.py                       # defaults (configs/ppo_urma.ya
 python recipes/ppo_urma.py preset=smoke          # a tiny run (tests)
 python recipes/ppo_urma.py preset=nominal        # the nominal Go2
 python recipes/ppo_urma.py preset=embodiment     # full randomisation + curriculum
-python recipes/ppo_urma.py resume=<run>/checkpoints/latest.pt
+python recipes/ppo_urma.py resume=<run>/checkpoints/latest.pt   # the run's own config
+python recipes/ppo_urma.py resume=<ckpt> total_frames=60_000_000  # ... trained for longer
+
+A resumed run keeps the checkpoint's config; only the keys in
+``embodyrl.training.resume.RESUMABLE_KEYS`` may be overridden. It writes into its own run
+folder (no new Hydra folder, no new ``.hydra/`` snapshot).
 """
 
 from __future__ import annotations
@@ -13,17 +18,35 @@ from pathlib import Path
 
 import hydra
 from hydra.core.hydra_config import HydraConfig
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 
-from embodyrl.training.ppo import PPOTrainer, run_dir_for_resume
+from embodyrl.checkpoint import load_checkpoint
+from embodyrl.config_utils import to_plain
+from embodyrl.training.ppo import PPOTrainer
+from embodyrl.training.resume import config_for_resume, run_dir_for_resume
+
+
+def _resumed_dir(resume: str | None, default: str) -> str:
+    """Hydra's run dir: the resumed run's folder, else ``default``."""
+    return str(run_dir_for_resume(resume)) if resume and Path(resume).is_file() else default
+
+
+OmegaConf.register_new_resolver("resumed_dir", _resumed_dir, replace=True)
+OmegaConf.register_new_resolver(
+    "unless_resume", lambda resume, value: None if resume else value, replace=True
+)
 
 
 @hydra.main(config_path="../configs", config_name="ppo_urma", version_base="1.3")
 def main(cfg: DictConfig) -> None:
-    run_dir = (
-        run_dir_for_resume(cfg.resume) if cfg.resume else Path(HydraConfig.get().runtime.output_dir)
-    )
-    trainer = PPOTrainer(cfg, run_dir)
+    cfg = to_plain(cfg)
+    if cfg["resume"]:
+        saved = load_checkpoint(cfg["resume"])["config"]
+        cfg = config_for_resume(cfg, saved, list(HydraConfig.get().overrides.task))
+        run_dir = run_dir_for_resume(cfg["resume"])
+    else:
+        run_dir = Path(HydraConfig.get().runtime.output_dir)
+    trainer = PPOTrainer(cfg, run_dir)  # the periodic evaluator is wired once eval/ has it
     metrics = trainer.train()
     print(f"run dir: {run_dir}")
     for key in sorted(k for k in metrics if k.startswith(("eval/", "train/"))):

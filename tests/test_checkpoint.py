@@ -1,17 +1,35 @@
+"""Checkpoints: atomic saves, the safe loader (no code runs), clear errors, rotation, RNGs."""
+
+import errno
+import os
+import pickle
 import random
+from pathlib import Path
 
 import numpy as np
 import pytest
 import torch
+from torchrl.checkpoint import GlobalRNGState
 
-from embodyrl import checkpoint as ckpt_mod
+from embodyrl import io as io_mod
 from embodyrl.checkpoint import (
+    CheckpointError,
     CheckpointManager,
     load_checkpoint,
-    rng_state,
     save_checkpoint,
-    set_rng_state,
 )
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+class _CreatesFile:
+    """Unpickling this calls ``open(path, "w")``: a crafted checkpoint that runs code."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = str(path)
+
+    def __reduce__(self):
+        return (open, (self.path, "w"))
 
 
 def test_save_load_roundtrip(tmp_path):
@@ -23,57 +41,120 @@ def test_save_load_roundtrip(tmp_path):
 
 
 def test_load_missing_names_path(tmp_path):
-    missing = tmp_path / "nope.pt"
     with pytest.raises(FileNotFoundError, match="nope.pt"):
-        load_checkpoint(missing)
+        load_checkpoint(tmp_path / "nope.pt")
 
 
-def test_failed_save_keeps_old_checkpoint(tmp_path, monkeypatch):
+@pytest.mark.parametrize("how", ["torch_save", "raw_pickle"])
+def test_a_checkpoint_that_would_run_code_is_refused_and_runs_nothing(tmp_path, how):
+    victim = tmp_path / "pwned.txt"
+    path = tmp_path / "evil.pt"
+    payload = {"actor": {}, "config": _CreatesFile(victim)}
+    if how == "torch_save":
+        torch.save(payload, path)
+    else:
+        path.write_bytes(pickle.dumps(payload))
+    with pytest.raises(CheckpointError, match=r"refusing to load checkpoint .*evil\.pt.*trusted"):
+        load_checkpoint(path)
+    assert not victim.exists()
+
+
+@pytest.mark.parametrize(
+    "content, words",
+    [(b"", "empty"), (b"not a checkpoint at all", "corrupt"), ("truncate", "truncated or corrupt")],
+)
+def test_corrupt_files_give_one_clear_error_naming_the_file(tmp_path, content, words):
+    path = tmp_path / "bad.pt"
+    if content == "truncate":
+        save_checkpoint(path, {"w": torch.randn(64, 64)})
+        path.write_bytes(path.read_bytes()[: path.stat().st_size // 2])
+    else:
+        path.write_bytes(content)
+    with pytest.raises(CheckpointError, match=rf"bad\.pt.*{words}|{words}.*bad\.pt"):
+        load_checkpoint(path)
+
+
+def test_trusted_is_an_explicit_opt_in_for_pickled_objects(tmp_path):
+    path = tmp_path / "old.pt"
+    torch.save({"size": torch.Size([2, 3]), "note": pickle.loads(pickle.dumps(Path("x")))}, path)
+    with pytest.raises(CheckpointError, match="trusted=True"):
+        load_checkpoint(path)
+    assert load_checkpoint(path, trusted=True)["note"] == Path("x")
+
+
+def test_committed_policies_load_with_the_safe_loader():
+    paths = sorted(ROOT.glob("artifacts/*/policy.pt"))
+    assert len(paths) >= 2
+    for path in paths:
+        assert {"actor", "config", "counters"} <= set(load_checkpoint(path))
+
+
+@pytest.mark.parametrize("error", [errno.ENOSPC, errno.EACCES, errno.EROFS])
+def test_full_disk_or_read_only_folder_keeps_the_old_checkpoint(tmp_path, monkeypatch, error):
     path = save_checkpoint(tmp_path / "c.pt", {"it": 1})
 
-    def broken_save(obj, f, *args, **kwargs):
-        f.write(b"half a checkpoint")
-        raise OSError("disk full")
+    def fail(*args, **kwargs):
+        raise OSError(error, os.strerror(error))
 
-    monkeypatch.setattr(ckpt_mod.torch, "save", broken_save)
-    with pytest.raises(OSError, match="disk full"):
+    monkeypatch.setattr(io_mod.tempfile, "mkstemp", fail)
+    with pytest.raises(
+        CheckpointError, match=rf"could not write checkpoint .*c\.pt: {os.strerror(error)}"
+    ):
         save_checkpoint(path, {"it": 2})
     monkeypatch.undo()
     assert load_checkpoint(path) == {"it": 1}
-    assert [p.name for p in tmp_path.iterdir()] == ["c.pt"]  # no temp file left behind
 
 
-def test_manager_prunes_and_tracks_latest(tmp_path):
+def test_failed_save_keeps_old_checkpoint_and_leaves_no_temp_file(tmp_path, monkeypatch):
+    path = save_checkpoint(tmp_path / "c.pt", {"it": 1})
+
+    def half_written(obj, f, *args, **kwargs):
+        f.write(b"half a checkpoint")
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(torch, "save", half_written)
+    with pytest.raises(CheckpointError, match="No space left"):
+        save_checkpoint(path, {"it": 2})
+    monkeypatch.undo()
+    assert load_checkpoint(path) == {"it": 1}
+    assert [p.name for p in tmp_path.iterdir()] == ["c.pt"]
+
+
+def test_manager_prunes_tracks_latest_and_clears_stale_temps(tmp_path):
+    stale = tmp_path / ".ckpt_000001.pt.abc123.tmp"
+    stale.write_bytes(b"")  # left by a save that was killed
     manager = CheckpointManager(tmp_path, keep_last=2)
+    assert not stale.exists()
     assert manager.latest() is None and manager.load_latest() is None
     for it in (1, 2, 3, 4):
-        saved = manager.save({"it": it}, iteration=it)
-        assert saved.name == f"ckpt_{it:06d}.pt"
+        assert manager.save({"it": it}, iteration=it).name == f"ckpt_{it:06d}.pt"
     assert [p.name for p in manager.checkpoints()] == ["ckpt_000003.pt", "ckpt_000004.pt"]
     assert manager.latest() == tmp_path / "latest.pt"
-    assert load_checkpoint(manager.latest())["it"] == 4
     assert manager.load_latest()["it"] == 4
     assert sorted(p.name for p in tmp_path.iterdir()) == [
         "ckpt_000003.pt",
         "ckpt_000004.pt",
         "latest.pt",
     ]
+    (tmp_path / "latest.pt").write_bytes(b"")  # a damaged latest: the newest valid one loads
+    (tmp_path / "ckpt_000004.pt").write_bytes(b"garbage")
+    assert manager.load_latest()["it"] == 3
     with pytest.raises(ValueError):
         CheckpointManager(tmp_path, keep_last=0)
 
 
-def test_rng_roundtrip_through_checkpoint(tmp_path):
+def test_rng_roundtrip_through_a_safe_checkpoint(tmp_path):
     torch.manual_seed(0)
     np.random.seed(0)
     random.seed(0)
     np.random.normal()  # leaves a cached gaussian in NumPy's legacy state
-    save_checkpoint(tmp_path / "rng.pt", {"rng": rng_state()})
+    save_checkpoint(tmp_path / "rng.pt", {"rng": GlobalRNGState().state_dict()})
 
     def draw():
         return torch.rand(4), np.random.rand(4), np.random.normal(), random.random()
 
     first = draw()
-    set_rng_state(load_checkpoint(tmp_path / "rng.pt")["rng"])  # weights_only load
+    GlobalRNGState().load_state_dict(load_checkpoint(tmp_path / "rng.pt")["rng"])
     second = draw()
     torch.testing.assert_close(first[0], second[0])
     np.testing.assert_array_equal(first[1], second[1])

@@ -10,9 +10,9 @@ from embodyrl.checkpoint import load_checkpoint
 from embodyrl.provenance import lineage
 from embodyrl.reports.model_card import export_run
 from embodyrl.training.ppo import PPOTrainer
-from tests.training.test_ppo_recipe import QUICK, make_cfg
+from tests.training.test_ppo_trainer import QUICK, make_cfg
 
-NO_EVAL = [*QUICK, "eval.every=0"]
+NO_EVAL = QUICK  # no evaluator: the trainer evaluates only what it is given
 
 
 def test_init_from_starts_a_new_run_from_the_weights(tmp_path):
@@ -35,7 +35,7 @@ def test_lineage_survives_resume_and_reaches_the_model_card(tmp_path):
         make_cfg(*NO_EVAL, f"resume={child_ckpt}", "total_frames=320"), tmp_path / "child"
     )
     resumed.train()
-    state = load_checkpoint(child_ckpt, weights_only=False)
+    state = load_checkpoint(child_ckpt)
     assert state["init_from"] == str(parent_ckpt)  # the resume config had no init_from
     assert len(state["commits"]) == 2  # one per training segment
 

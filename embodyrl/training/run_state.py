@@ -1,0 +1,82 @@
+"""Everything a PPO run's future depends on, as one checkpointable dict.
+
+Saved and restored: actor, critic, Adam, the lr schedule, the env (``Go2Env.state_dict``: its
+physics, commands, counters, embodiments, generator), the transforms (randomisation and
+curriculum state, their generator), the collector's carried tensordict (the observation it
+acts on next, with ``RewardSum``'s running episode return), the process RNGs and the
+counters. Restoring happens after the collector is built (building it resets the env), so a
+resumed run continues exactly where the saved one stood.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import TYPE_CHECKING, Any
+
+from tensordict import TensorDict
+from torchrl.checkpoint import GlobalRNGState
+
+from embodyrl.provenance import git_commit
+
+if TYPE_CHECKING:
+    from embodyrl.training.ppo import PPOTrainer
+
+__all__ = ["RunState"]
+
+
+class RunState:
+    """The counters and provenance of a run, and the (de)serialisation of the trainer."""
+
+    def __init__(self, trainer: PPOTrainer) -> None:
+        self.trainer = trainer
+        self.counters: dict[str, Any] = {
+            "iteration": 0,
+            "frames": 0,
+            "wall_clock_s": 0.0,
+            "resumes": 0,
+            "blowup_streak": 0,
+        }
+        self.init_from = trainer.cfg.init_from  # the run's starting weights, kept across resumes
+        self.commits = [git_commit()]  # the code of each training segment (one per resume)
+
+    def state_dict(self) -> dict:
+        t = self.trainer
+        # torchrl's Collector.state_dict does not hold the tensordict it carries between
+        # batches (the next step's input), so it is read from the collector directly.
+        carrier = t.collector._carrier
+        return {
+            "actor": t.actor.state_dict(),
+            "critic": t.critic.state_dict(),
+            "optimizer": t.optimizer.state_dict(),
+            "schedule": t.schedule.state_dict(),
+            "transforms": t.env.transform.state_dict(),
+            "env": t.env.base_env.state_dict(),
+            "carrier": carrier.to_dict(),
+            "rng": GlobalRNGState().state_dict(),
+            "counters": dict(self.counters),
+            "config": t.raw_cfg,
+            "run_dir": str(t.run_dir),
+            "init_from": self.init_from,
+            "commits": list(self.commits),
+        }
+
+    def load(self, state: Mapping[str, Any]) -> None:
+        """Continue the run ``state`` was saved from (counts one more resume)."""
+        t = self.trainer
+        self.load_weights(state)
+        t.optimizer.load_state_dict(state["optimizer"])
+        t.schedule.load_state_dict(state["schedule"])
+        t.env.transform.load_state_dict(state["transforms"])
+        t.env.base_env.load_state_dict(state["env"])
+        carrier = t.collector._carrier
+        carrier.update(TensorDict(state["carrier"], batch_size=carrier.batch_size))
+        GlobalRNGState().load_state_dict(state["rng"])
+        self.counters.update(state["counters"])
+        self.counters["resumes"] += 1
+        self.init_from = state.get("init_from")
+        self.commits = [*state.get("commits", []), *self.commits]
+
+    def load_weights(self, state: Mapping[str, Any]) -> None:
+        """Actor and critic only (``init_from``: a new run from another run's weights)."""
+        self.trainer.actor.load_state_dict(state["actor"])
+        self.trainer.critic.load_state_dict(state["critic"])
