@@ -1,8 +1,10 @@
 """Unitree Go2 constants: joint order, nominal pose, limits, control and body-tree numbers.
 
 All values are module-level immutable tuples or floats. The numbers come from the published
-Go2 figures (MuJoCo Menagerie ``unitree_go2`` model and the paper); see
-``shared/design/go2_facts.md``. Lengths in metres, angles in radians, masses in kg.
+Go2 figures: the MuJoCo Menagerie ``unitree_go2`` model (``go2.xml``: masses, inertias, body
+offsets, joint ranges, motor torque limits, armature and friction) and the paper (PD gains
+Kp 20 / Kd 0.5, action scale, 50 Hz control, the 15 rad/s hardware limit). Lengths in
+metres, angles in radians, masses in kg.
 """
 
 from __future__ import annotations
@@ -25,9 +27,6 @@ MJCF joints and actuators carry exactly these names, in this order."""
 
 NUM_JOINTS: int = len(JOINT_NAMES)
 """Number of actuated joints (12)."""
-
-FOOT_NAMES: tuple[str, ...] = tuple(f"{leg}_foot" for leg in LEG_NAMES)
-"""Foot geom names, in leg order."""
 
 # --------------------------------------------------------------------------------------------
 # Nominal pose and limits (per joint, canonical order)
@@ -85,9 +84,6 @@ SIM_DT: float = 0.005
 
 N_SUBSTEPS: int = 4
 """Physics steps per policy step (policy at 1 / (SIM_DT * N_SUBSTEPS) = 50 Hz)."""
-
-CONTROL_DT: float = SIM_DT * N_SUBSTEPS
-"""Policy step (s)."""
 
 # --------------------------------------------------------------------------------------------
 # Joint passive properties (see model.py for the reasoning behind JOINT_DAMPING)
