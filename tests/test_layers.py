@@ -1,0 +1,123 @@
+"""The layering of the package, from the import graph: every import under ``embodyrl/``
+(module level, inside functions, under ``TYPE_CHECKING``) points to a lower rank or stays in
+its own package; siblings of a rank never import each other; training and eval never meet."""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+PACKAGE = Path(__file__).resolve().parents[1] / "embodyrl"
+
+# The brief's table. Core modules (rank 0) may import each other; every other package only
+# itself and lower ranks. ``logging`` is core: the CSV/W&B logger that training and eval use.
+CORE = ("__init__", "keys", "config_utils", "checkpoint", "provenance", "io", "logging")
+RANKS = {
+    **dict.fromkeys(CORE, 0),
+    "robots": 1,
+    "sim": 2,
+    "envs": 3,
+    "embodiment": 4,
+    "modules": 5,
+    "tasks": 5,
+    "adaptation": 5,
+    "training": 6,
+    "eval": 6,
+    "data": 6,
+    "reports": 7,
+}
+
+
+def module_name(path: Path) -> str:
+    parts = path.relative_to(PACKAGE.parent).with_suffix("").parts
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+def unit(module: str) -> str:
+    """The layer unit of ``embodyrl.<unit>...`` (a subpackage or a core module)."""
+    parts = module.split(".")
+    return parts[1] if len(parts) > 1 else "__init__"
+
+
+def imported_modules(source: str, module: str, is_package: bool = False) -> set[str]:
+    """Every ``embodyrl`` module the code of ``module`` imports, relative imports resolved."""
+    here = module.split(".")
+    package = here if is_package else here[:-1]
+    found: set[str] = set()
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.Import):
+            found.update(alias.name for alias in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package[: len(package) - node.level + 1]
+                target = ".".join([*base, *(node.module.split(".") if node.module else [])])
+            else:
+                target = node.module or ""
+            found.add(target)
+            found.update(f"{target}.{alias.name}" for alias in node.names)
+    return {m for m in found if m == "embodyrl" or m.startswith("embodyrl.")}
+
+
+def imports_of(path: Path) -> set[str]:
+    source = path.read_text(encoding="utf-8")
+    return imported_modules(source, module_name(path), path.name == "__init__.py")
+
+
+def existing(module: str) -> bool:
+    rel = Path(*module.split("."))
+    return (PACKAGE.parent / rel).with_suffix(".py").is_file() or (
+        PACKAGE.parent / rel / "__init__.py"
+    ).is_file()
+
+
+FILES = sorted(PACKAGE.rglob("*.py"))
+
+
+def test_every_package_has_a_rank():
+    units = {unit(module_name(p)) for p in FILES}
+    assert units - set(RANKS) == set(), "new packages need a rank in the layering table"
+
+
+def violations(module: str, targets: set[str]) -> list[str]:
+    """The imports of ``module`` that do not point down or stay in its package."""
+    me, bad = unit(module), []
+    for target in sorted(t for t in targets if existing(t)):  # skip ``from pkg import name``
+        other = unit(target)
+        same = other == me or RANKS[me] == RANKS[other] == 0
+        if not same and RANKS[other] >= RANKS[me]:
+            bad.append(f"{target} (rank {RANKS[other]})")
+    return bad
+
+
+@pytest.mark.parametrize("path", FILES, ids=lambda p: str(p.relative_to(PACKAGE.parent)))
+def test_imports_point_down(path):
+    module = module_name(path)
+    bad = violations(module, imports_of(path))
+    assert not bad, f"{module} (rank {RANKS[unit(module)]}) imports {', '.join(bad)}"
+
+
+def test_training_and_eval_never_import_each_other():
+    for path in FILES:
+        me = unit(module_name(path))
+        if me in ("training", "eval"):
+            others = {unit(t) for t in imports_of(path) if existing(t)}
+            assert ({"training", "eval"} - {me}).isdisjoint(others), module_name(path)
+
+
+def test_lazy_relative_and_type_checking_imports_count():
+    """The check cannot pass by missing imports: function-level, relative and
+    ``TYPE_CHECKING`` imports are all seen, and each of them here is a violation."""
+    source = (
+        "from typing import TYPE_CHECKING\n"
+        "if TYPE_CHECKING:\n    from embodyrl.eval import periodic\n"
+        "def f():\n    from ..eval.plots import plot_learning_curves\n"
+        "    import embodyrl.reports.model_card\n"
+    )
+    targets = imported_modules(source, "embodyrl.training.ppo")
+    expected = {"embodyrl.eval.periodic", "embodyrl.eval.plots", "embodyrl.reports.model_card"}
+    assert expected <= targets
+    # embodyrl.eval, eval.periodic, eval.plots, reports.model_card
+    assert len(violations("embodyrl.training.ppo", targets)) == 4
+    assert violations("embodyrl.training.ppo", {"embodyrl.tasks.factory", "embodyrl.io"}) == []
