@@ -13,6 +13,8 @@ from dataclasses import dataclass
 
 import torch
 
+from embodyrl.envs.checks import check_count, check_number
+
 
 @dataclass
 class Curriculum:
@@ -34,16 +36,12 @@ class Curriculum:
     penalty_floor: float = 0.3
 
     def __post_init__(self) -> None:
-        checks = {
-            "initial_level": 0.0 <= self.initial_level <= 1.0,
-            "step": 0.0 < self.step <= 1.0,
-            "max_tracking_error": self.max_tracking_error >= 0.0,
-            "penalty_floor": 0.0 <= self.penalty_floor <= 1.0,
-            "episode_length": self.episode_length is None or self.episode_length >= 1,
-        }
-        for name, ok in checks.items():
-            if not ok:
-                raise ValueError(f"curriculum {name}={getattr(self, name)!r} is out of range")
+        check_number("curriculum initial_level", self.initial_level, 0.0, 1.0)
+        check_number("curriculum step", self.step, 0.0, 1.0, low_open=True)
+        check_number("curriculum max_tracking_error", self.max_tracking_error, 0.0)
+        check_number("curriculum penalty_floor", self.penalty_floor, 0.0, 1.0)
+        if self.episode_length is not None:
+            check_count("curriculum episode_length", self.episode_length)
 
     def success(
         self, episode_steps: torch.Tensor, mean_error: torch.Tensor, episode_length: int

@@ -4,8 +4,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from embodyrl.envs.checks import check_bool, check_number
+from embodyrl.envs.checks import check_bool, check_count, check_number
 from embodyrl.robots.go2 import constants as go2
+
+#: Largest command component accepted (m/s or rad/s): far beyond what a Go2 can follow.
+MAX_COMMAND = 5.0
 
 
 @dataclass
@@ -18,6 +21,23 @@ class CommandConfig:
     resample_prob: float = 0.002  # per env per control step (mean interval 10 s)
     zero_prob: float = 0.05  # probability that a sampled command is all zero
     deadband: float = 0.02  # components smaller than this are set to zero
+
+    def __post_init__(self) -> None:
+        self.check()
+
+    def check(self) -> None:
+        """Raise naming the field, its value and what is allowed."""
+        for name in ("vx", "vy", "yaw_rate"):
+            lo_hi = getattr(self, name)
+            if isinstance(lo_hi, str) or len(lo_hi) != 2:
+                raise ValueError(f"commands.{name} must be (low, high), got {lo_hi!r}")
+            lo = check_number(f"commands.{name}[0]", lo_hi[0], -MAX_COMMAND, MAX_COMMAND)
+            hi = check_number(f"commands.{name}[1]", lo_hi[1], -MAX_COMMAND, MAX_COMMAND)
+            if lo > hi:
+                raise ValueError(f"commands.{name}={tuple(lo_hi)} is inverted: need low <= high")
+        for name in ("resample_prob", "zero_prob"):
+            check_number(f"commands.{name}", getattr(self, name), 0.0, 1.0)
+        check_number("commands.deadband", self.deadband, 0.0, 1.0)
 
 
 @dataclass
@@ -54,6 +74,25 @@ class RewardConfig:
     hardware_speed_soft: float = 0.8  # hardware_joint_speed penalises |qdot| above soft * limit
     clip_at_zero: bool = True  # clip the total reward at >= 0, as the URMA works do
 
+    def __post_init__(self) -> None:
+        self.check()
+
+    def check(self) -> None:
+        """Raise naming the field, its value and what is allowed (term names: rewards.py)."""
+        for name, scale in self.scales.items():
+            check_number(f"rewards.scales.{name}", scale, -1e4, 1e4)
+        check_number("rewards.tracking_sigma", self.tracking_sigma, 0.0, 10.0, low_open=True)
+        check_number("rewards.base_height_target", self.base_height_target, 0.0, 1.0)
+        check_number("rewards.air_time_target", self.air_time_target, 0.0, 5.0)
+        check_number("rewards.soft_limit_fraction", self.soft_limit_fraction, 0.0, 1.0)
+        check_number(
+            "rewards.hardware_speed_limit", self.hardware_speed_limit, 0.0, 100.0, low_open=True
+        )
+        check_number(
+            "rewards.hardware_speed_soft", self.hardware_speed_soft, 0.0, 1.0, low_open=True
+        )
+        check_bool("rewards.clip_at_zero", self.clip_at_zero)
+
 
 @dataclass
 class ObservationScales:
@@ -64,6 +103,17 @@ class ObservationScales:
     ang_vel: float = 0.25
     lin_vel: float = 2.0
     command: tuple[float, float, float] = (2.0, 2.0, 0.25)
+
+    def __post_init__(self) -> None:
+        self.check()
+
+    def check(self) -> None:
+        for name in ("joint_pos", "joint_vel", "ang_vel", "lin_vel"):
+            check_number(f"obs_scales.{name}", getattr(self, name), 0.0, 100.0, low_open=True)
+        if isinstance(self.command, str) or len(self.command) != 3:
+            raise ValueError(f"obs_scales.command must be 3 numbers, got {self.command!r}")
+        for i, v in enumerate(self.command):
+            check_number(f"obs_scales.command[{i}]", v, 0.0, 100.0, low_open=True)
 
 
 @dataclass
@@ -82,6 +132,9 @@ class SensorNoiseConfig:
     gravity: float = 0.03  # unit-vector components
 
     def __post_init__(self) -> None:
+        self.check()
+
+    def check(self) -> None:
         check_bool("sensor_noise.enabled", self.enabled)
         for name, high in NOISE_STD_BOUNDS.items():
             check_number(f"sensor_noise.{name}", getattr(self, name), 0.0, high)
@@ -110,7 +163,21 @@ class Go2EnvConfig:
     sensor_noise: SensorNoiseConfig = field(default_factory=SensorNoiseConfig)
 
     def __post_init__(self) -> None:
+        self.check()
+
+    def check(self) -> None:
+        """Check every field and sub-config (also after in-place edits: the env calls it)."""
+        check_count("episode_length", self.episode_length)
+        check_count("n_substeps", self.n_substeps)
+        check_number("action_scale", self.action_scale, 0.0, 2.0, low_open=True)
+        check_number("action_clip", self.action_clip, 0.0, 100.0, low_open=True)
+        check_number("floor_friction", self.floor_friction, 0.0, 5.0)
+        check_number("fall_tilt_cos", self.fall_tilt_cos, -1.0, 1.0)
+        check_number("fall_height", self.fall_height, 0.0, 1.0)
+        check_number("init_height_clearance", self.init_height_clearance, 0.0, 0.5)
         if self.terminate_above_joint_speed is not None:
             check_number(
                 "terminate_above_joint_speed", self.terminate_above_joint_speed, 0.0, low_open=True
             )
+        for sub in (self.commands, self.rewards, self.obs_scales, self.sensor_noise):
+            sub.check()

@@ -76,8 +76,8 @@ class Go2Env(EnvStateMixin, EnvBase):
         num_envs = check_count("num_envs", num_envs)
         super().__init__(device=device, batch_size=torch.Size([num_envs]))
         self.cfg = cfg = cfg or Go2EnvConfig()
+        cfg.check()  # again: fields may have been edited since construction
         check_reward_config(cfg.rewards)
-        check_count("episode_length", cfg.episode_length)
         self.num_envs = num_envs
         model = build_model()
         self.sim = backend or MujocoCpuBackend(model, num_envs, cfg.n_substeps, nthread=nthread)
