@@ -48,9 +48,10 @@ class BlowupMonitor:
         self.cfg = cfg
         self.counters = counters
         counters.setdefault("blowup_streak", 0)
+        self.last = (0.0, 0)  # (rate, iteration) of the last update
 
     def update(self, blowups: int, env_steps: int, iteration: int) -> float:
-        """Record one iteration's blow-ups; returns its rate (raises when it persisted)."""
+        """Record one iteration's blow-ups (warn at the threshold); returns its rate."""
         rate = blowups / max(env_steps, 1)
         if rate < self.cfg.warn_rate:
             self.counters["blowup_streak"] = 0
@@ -61,11 +62,17 @@ class BlowupMonitor:
             f"(blowup.warn_rate={self.cfg.warn_rate}); {streak} iteration(s) in a row",
             stacklevel=2,
         )
+        self.last = (rate, iteration)
+        return rate
+
+    def check(self) -> None:
+        """Raise :class:`BlowupError` when the rate stayed high for ``fail_after`` iterations."""
+        streak = self.counters["blowup_streak"]
         if self.cfg.fail_after and streak >= self.cfg.fail_after:
+            rate, iteration = self.last
             raise BlowupError(
                 f"stopping: the blow-up rate stayed >= blowup.warn_rate={self.cfg.warn_rate} "
                 f"for {streak} iterations (blowup.fail_after={self.cfg.fail_after}), "
                 f"last {rate:.3f} per env step at iteration {iteration}; the env settings "
                 "(gains, masses, pushes, randomisation ranges) make the simulation unstable"
             )
-        return rate

@@ -25,7 +25,7 @@ from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 from tqdm import tqdm
 
-from embodyrl.checkpoint import CheckpointManager, load_checkpoint
+from embodyrl.checkpoint import CheckpointError, CheckpointManager, load_checkpoint
 from embodyrl.config_utils import dataclass_from_dict, to_plain
 from embodyrl.logging import RunLogger
 from embodyrl.modules import URMAConfig, make_urma_actor, make_urma_critic
@@ -60,8 +60,7 @@ class PPOTrainer:
         if resume_state is not None:
             check_resume_config(resume_state["config"], self.raw_cfg)
         self.run_dir = Path(run_dir)
-        self.run_dir.mkdir(parents=True, exist_ok=True)
-        self.checkpoints = CheckpointManager(self.run_dir / "checkpoints", c.checkpoint.keep_last)
+        self.checkpoints = _checkpoint_dir(self.run_dir, c.checkpoint.keep_last)
         self.evaluator = evaluator
         torch.manual_seed(c.seed)
         if c.threads:
@@ -165,6 +164,7 @@ class PPOTrainer:
         metrics: dict[str, float] = {}
         unlogged = None  # an iteration counted but not yet logged (interrupted during eval)
         blowups_before = self.env.base_env.blowup_count
+        save_on_exit = True
         try:
             t0 = time.perf_counter()
             for data in self.collector:
@@ -201,6 +201,7 @@ class PPOTrainer:
                         self.logger.log_video(frames, it, fps=fps, key=name)
                 self._log(metrics)
                 unlogged = None
+                self.blowups.check()  # raises (then checkpoints below) when it persisted
                 bar.update(data.numel())
                 bar.set_postfix(
                     it=it,
@@ -215,13 +216,17 @@ class PPOTrainer:
                 t0 = time.perf_counter()
         except KeyboardInterrupt:
             tqdm.write("interrupted: saving a checkpoint")
+        except CheckpointError:
+            save_on_exit = False  # the disk refused the last save: do not try it twice
+            raise
         finally:
             signal.signal(signal.SIGTERM, previous_sigterm)
             bar.close()
             if unlogged is not None:
                 self._log(unlogged)
             try:
-                self.save()
+                if save_on_exit:
+                    self.save()
             finally:
                 self.collector.shutdown()
                 self.logger.close()
@@ -262,6 +267,14 @@ class PPOTrainer:
                 sums[k] = sums.get(k, 0.0) + v
             n += 1
         return {f"loss/{k}": v / n for k, v in sums.items()}
+
+
+def _checkpoint_dir(run_dir: Path, keep_last: int) -> CheckpointManager:
+    try:
+        run_dir.mkdir(parents=True, exist_ok=True)
+        return CheckpointManager(run_dir / "checkpoints", keep_last)
+    except OSError as e:
+        raise CheckpointError(f"run folder {run_dir} is not writable: {e.strerror or e}") from None
 
 
 def _raise_keyboard_interrupt(signum, frame) -> None:
