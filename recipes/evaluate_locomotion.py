@@ -1,46 +1,115 @@
-"""Evaluate a trained URMA checkpoint on fixed embodiments (and export it with a model card).
+"""Evaluate a trained URMA checkpoint on conditions, with description probes (docs/evaluation.md).
 
 python recipes/evaluate_locomotion.py checkpoint=<run>/checkpoints/latest.pt
 python recipes/evaluate_locomotion.py checkpoint=... export_dir=artifacts/ppo_urma_nominal
 python recipes/evaluate_locomotion.py checkpoint=... videos=[fr_leg_0.3]   # + a GIF each
+python recipes/evaluate_locomotion.py checkpoint=... descriptions=[true,nominal,fr_leg_0.3] \
+    'eval_conditions=[{name: rl_locked, joint_limit_scale: {RL: 0.0}, command: {vx: 0.4}}]'
+
+Every result is written to ``<run dir>/eval_partial.json`` as soon as it is ready, so an
+interrupted run keeps what it measured.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import json
+import shlex
+import sys
 from pathlib import Path
 
 import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
-from embodyrl.eval.conditions import check_criteria, evaluate_conditions, record_condition_videos
+from embodyrl.config_utils import dataclass_from_dict, to_plain
+from embodyrl.eval.conditions import (
+    as_conditions,
+    check_criteria,
+    evaluate_conditions,
+    record_condition_videos,
+)
+from embodyrl.eval.descriptions import LABELS, description_name
+from embodyrl.eval.metrics import FailureRule
 from embodyrl.modules.loading import load_policy
-from embodyrl.reports.model_card import export_run
+from embodyrl.provenance import git_commit
+from embodyrl.reports.model_card import export_run, write_evaluation
+from embodyrl.reports.tables import comparison_table, criteria_lines, survival_cell
+from embodyrl.tasks.band import EvaluationBand
+
+
+def _headline(condition: str, description: str, s: dict) -> str:
+    return (
+        f"{condition:>16} {LABELS.get(description, description):>13}: survival "
+        f"{survival_cell(s)}, fell {s['fell']:.2f}, overspeed {s['overspeed']:.2f}, distance "
+        f"{s['distance_m']:.2f}/{s['commanded_distance_m']:.1f} m, return {s['return']:.1f}"
+    )
 
 
 @hydra.main(config_path="../configs", config_name="evaluate_locomotion", version_base="1.3")
 def main(cfg: DictConfig) -> None:
     policy, state = load_policy(cfg.checkpoint)
+    env_cfg = state["config"].get("env")
+    band = None if cfg.band is None else dataclass_from_dict(EvaluationBand, cfg.band, "band")
+    rule = dataclass_from_dict(FailureRule, cfg.failure, "failure")
+    conditions = as_conditions(to_plain(cfg.eval_conditions))
+    descriptions = [description_name(d) for d in to_plain(cfg.descriptions)]
+    run_dir = Path(HydraConfig.get().runtime.output_dir)
+    out_dir = Path(cfg.export_dir) if cfg.export_dir else run_dir
+    protocol = {
+        "command": shlex.join(["python", *sys.argv]),
+        "commit": git_commit(),
+        "checkpoint": str(cfg.checkpoint),
+        "trials": cfg.trials,
+        "seed": cfg.seed,
+        "descriptions": descriptions,
+        "band": None if band is None else dataclasses.asdict(band),
+        "failure": dataclasses.asdict(rule),
+        "conditions": {c.name: c.as_config() for c in conditions},
+    }
+    partial: dict = {}
+
+    def save_partial(condition: str, description: str, summary: dict) -> None:
+        print(_headline(condition, description, summary), flush=True)
+        partial.setdefault(condition, {})[description] = summary
+        write_evaluation(run_dir, partial, {}, protocol=protocol, filename="eval_partial.json")
+
     results = evaluate_conditions(
         policy,
-        list(cfg.conditions),
-        num_envs=cfg.num_envs,
+        conditions,
+        trials=cfg.trials,
         seed=cfg.seed,
-        env_cfg=state["config"].get("env"),
+        env_cfg=env_cfg,
         num_steps=cfg.num_steps,
+        descriptions=descriptions,
+        band=band,
+        rule=rule,
+        on_result=save_partial,
     )
-    verdicts = check_criteria(results)
-    print(json.dumps({"results": results, "criteria": verdicts}, indent=2))
-    out_dir = Path(cfg.export_dir or HydraConfig.get().runtime.output_dir)
+    protocol["episode_s"] = next(iter(next(iter(results.values())).values()))["episode_s"]
+    verdicts = check_criteria(results, to_plain(cfg.criteria))
+    print("\n".join(comparison_table(results)))
+    print("\n".join(criteria_lines(verdicts)))
     videos = record_condition_videos(
-        policy, list(cfg.videos), out_dir, num_steps=cfg.video_steps, seed=cfg.seed
+        policy,
+        as_conditions(to_plain(cfg.videos)),
+        out_dir,
+        num_steps=cfg.video_steps,
+        seed=cfg.seed,
+        env_cfg=env_cfg,
+        band=band,
     )
     for path in videos:
         print(f"video: {path}")
     if cfg.export_dir:
-        card = export_run(cfg.checkpoint, cfg.export_dir, results, verdicts, cfg.notes, videos)
+        card = export_run(
+            cfg.checkpoint, out_dir, results, verdicts, cfg.notes, videos, protocol=protocol
+        )
         print(f"model card: {card}")
+    else:
+        path = write_evaluation(out_dir, results, verdicts, videos=videos, protocol=protocol)
+        print(f"results: {path}")
+    print(json.dumps({"criteria": verdicts}, indent=2))
 
 
 if __name__ == "__main__":

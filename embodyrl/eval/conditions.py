@@ -1,132 +1,164 @@
-"""The evaluation conditions of the URMA training issue and the paper's hardware protocol.
+"""Evaluate a policy on named conditions, with description probes, and check criteria.
 
-A condition fixes the embodiment (via :func:`~embodyrl.embodiment.fixed_embodiment`) and the
-command: ``"random"`` samples the training command ranges, a number is a fixed forward speed.
+Conditions that share a command run in one env batch (each env its own trial); every
+description probe of a group runs on a freshly built env with the same seed, so Oracle and No
+Adaptation meet the same trials: the same starts, nuisance draws and sensor-noise stream.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+import operator
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 from tensordict.nn import TensorDictModuleBase
 
-from embodyrl.config_utils import to_plain
-from embodyrl.embodiment import fixed_embodiment
-from embodyrl.eval.locomotion import evaluate_policy
-from embodyrl.tasks.factory import make_env
+from embodyrl.eval.descriptions import TRUE, description_name, probe_policy
+from embodyrl.eval.locomotion import evaluate_trials
+from embodyrl.eval.metrics import FailureRule, summarize
+from embodyrl.eval.rollout import base_go2
+from embodyrl.eval.video import playback_fps, record_episode, save_gif
+from embodyrl.tasks.band import EvaluationBand
+from embodyrl.tasks.condition_env import make_condition_env
+from embodyrl.tasks.conditions import Condition, resolve_conditions
+
+ResultCallback = Callable[[str, str, dict[str, Any]], None]
+DEFAULT_BAND = EvaluationBand()
 
 
-@dataclass
-class Condition:
-    """One evaluation setting: a fixed embodiment and a command."""
-
-    embodiment: dict[str, Any] = field(default_factory=dict)
-    command: float | str = "random"
-
-
-CONDITIONS: dict[str, Condition] = {
-    "nominal": Condition(),
-    "nominal_forward": Condition(command=0.5),
-    "fr_leg_0.3": Condition({"joint_limit_scale": {"FR": 0.3}}, command=0.5),
-    "fr_leg_0.1": Condition({"joint_limit_scale": {"FR": 0.1}}, command=0.5),
-    "payload_2.5kg": Condition({"trunk_mass_offset": 2.5}, command=0.5),
-    "payload_5kg": Condition({"trunk_mass_offset": 5.0}, command=0.5),
-}
+def as_conditions(entries: Sequence[Condition | str | Mapping[str, Any]]) -> list[Condition]:
+    """Conditions, names, set names and inline mappings -> conditions."""
+    out: list[Condition] = []
+    for entry in entries:
+        out.extend([entry] if isinstance(entry, Condition) else resolve_conditions([entry]))
+    return out
 
 
-def _env_cfg(base: Mapping[str, Any] | None, command: float | str) -> dict[str, Any]:
-    cfg = dict(to_plain(base) or {})
-    if command != "random":
-        v = float(command)
-        cfg["commands"] = {
-            **cfg.get("commands", {}),
-            "vx": (v, v),
-            "vy": (0.0, 0.0),
-            "yaw_rate": (0.0, 0.0),
-            "resample_prob": 0.0,
-            "zero_prob": 0.0,
-        }
-    return cfg
+def group_by_command(conditions: Sequence[Condition]) -> list[list[Condition]]:
+    """Conditions in batches that can share one env (same command and pushes), in order."""
+    groups: dict[tuple, list[Condition]] = {}
+    for cond in conditions:
+        groups.setdefault(cond.batch_key, []).append(cond)
+    return list(groups.values())
 
 
 def evaluate_conditions(
     policy: TensorDictModuleBase,
-    names: Sequence[str] = tuple(CONDITIONS),
+    conditions: Sequence[Condition | str | Mapping[str, Any]],
     *,
-    num_envs: int = 64,
+    trials: int = 100,
     seed: int = 123,
     env_cfg: Mapping[str, Any] | None = None,
     num_steps: int | None = None,
-) -> dict[str, dict[str, float]]:
-    """Metrics of :func:`evaluate_policy` for each named condition (one env batch each)."""
-    unknown = sorted(set(names) - set(CONDITIONS))
-    if unknown:
-        raise ValueError(f"unknown conditions {unknown}; known: {sorted(CONDITIONS)}")
-    results = {}
-    for name in names:
-        env = make_condition_env(name, num_envs, seed, env_cfg)
-        results[name] = evaluate_policy(env, policy, num_steps)
-        env.close()
+    descriptions: Sequence[Any] = (TRUE,),
+    band: EvaluationBand | None = DEFAULT_BAND,
+    rule: FailureRule | None = None,
+    on_result: ResultCallback | None = None,
+) -> dict[str, dict[str, dict[str, Any]]]:
+    """``{condition: {description: summary}}`` for every condition and description probe.
+
+    ``conditions`` are :class:`Condition` objects, names, set names or inline mappings;
+    ``band=None`` starts every trial clean (nominal pose, no nuisance draws, no sensor
+    noise). ``on_result(condition, description, summary)`` is called as each result is
+    ready (to save partial runs).
+    """
+    conds = as_conditions(conditions)
+    names = [description_name(d) for d in descriptions]
+    results: dict[str, dict[str, dict[str, Any]]] = {c.name: {} for c in conds}
+    for group in group_by_command(conds):
+        for name in names:
+            env = make_condition_env(group, trials, seed, env_cfg, band)
+            per_trial = evaluate_trials(env, probe_policy(policy, name, env_cfg), num_steps, rule)
+            dt = base_go2(env).dt
+            env.close()
+            for i, cond in enumerate(group):
+                summary = summarize(per_trial[i * trials : (i + 1) * trials], dt)
+                results[cond.name][name] = summary
+                if on_result is not None:
+                    on_result(cond.name, name, summary)
     return results
 
 
 def record_condition_videos(
     policy: TensorDictModuleBase,
-    names: Sequence[str],
+    conditions: Sequence[Condition | str | Mapping[str, Any]],
     out_dir: str | Path,
     *,
     num_steps: int = 250,
     seed: int = 123,
     env_cfg: Mapping[str, Any] | None = None,
+    band: EvaluationBand | None = DEFAULT_BAND,
+    description: Any = TRUE,
 ) -> list[Path]:
-    """A GIF per named condition (``out_dir/<name>.gif``, real time, one env) of the
-    deterministic policy; needs headless OpenGL (see :mod:`embodyrl.eval.video`)."""
-    from embodyrl.eval.video import playback_fps, record_episode
-    from embodyrl.logging import write_gif
-
+    """A GIF per condition (``out_dir/<name>.gif``, real time) of trial 0 of the deterministic
+    policy; needs headless OpenGL (see :mod:`embodyrl.eval.video`)."""
+    conds = as_conditions(conditions)
     out = Path(out_dir)
-    if names:
+    if conds:
         out.mkdir(parents=True, exist_ok=True)
+    fed = probe_policy(policy, description, env_cfg)
     paths = []
-    for name in names:
-        env = make_condition_env(name, 1, seed, env_cfg)
-        frames = record_episode(env, policy, num_steps, every=2)
-        paths.append(write_gif(frames, out / f"{name}.gif", fps=playback_fps(env, every=2)))
+    for cond in conds:
+        env = make_condition_env(cond, 1, seed, env_cfg, band)
+        frames = record_episode(env, fed, num_steps, every=2)
+        paths.append(save_gif(frames, out / f"{cond.name}.gif", fps=playback_fps(env, every=2)))
         env.close()
     return paths
 
 
-def make_condition_env(
-    name: str, num_envs: int, seed: int, env_cfg: Mapping[str, Any] | None = None
-):
-    """The env batch of condition ``name``: its fixed embodiment and its command."""
-    if name not in CONDITIONS:
-        raise ValueError(f"unknown condition {name!r}; known: {sorted(CONDITIONS)}")
-    cond = CONDITIONS[name]
-    randomization = {"terms": fixed_embodiment(**cond.embodiment)}
-    return make_env(num_envs, seed, _env_cfg(env_cfg, cond.command), randomization)
+_OPS = {">=": operator.ge, "<=": operator.le, ">": operator.gt, "<": operator.lt}
 
 
-#: The issue's acceptance criteria: condition -> {metric: (comparison, threshold)}.
-CRITERIA: dict[str, dict[str, tuple[str, float]]] = {
-    "nominal": {"tracking_xy": (">=", 0.7), "survival": (">=", 0.95)},
-    "fr_leg_0.3": {"survival": (">=", 0.8), "forward_speed": (">=", 0.25)},
-    "payload_5kg": {"survival": (">=", 0.8), "forward_speed": (">=", 0.25)},
-}
+def parse_rule(where: str, rule: Any) -> tuple[str, float]:
+    """``">= 0.8"`` or ``[">=", 0.8]`` -> (op, threshold)."""
+    parts = rule.split() if isinstance(rule, str) else list(rule)
+    if len(parts) != 2 or parts[0] not in _OPS:
+        raise ValueError(
+            f"criterion {where}={rule!r}: write '<op> <number>' with op in {list(_OPS)}"
+        )
+    try:
+        return parts[0], float(parts[1])
+    except ValueError:
+        raise ValueError(f"criterion {where}={rule!r}: threshold is not a number") from None
 
 
 def check_criteria(
-    results: Mapping[str, Mapping[str, float]], names: Sequence[str] | None = None
-) -> dict[str, bool]:
-    """``"condition/metric" -> passed`` for every criterion whose condition was evaluated."""
+    results: Mapping[str, Mapping[str, Mapping[str, Any]]],
+    criteria: Mapping[str, Mapping[str, Any]],
+    description: str = TRUE,
+) -> dict[str, dict[str, Any]]:
+    """``"condition/metric" -> {value, op, threshold, passed}`` for every criterion whose
+    condition was evaluated with ``description``. A metric that is not in the results, or is
+    undefined (None), raises / fails rather than passing silently."""
     verdicts = {}
-    for cond, rules in CRITERIA.items():
-        if cond not in results or (names is not None and cond not in names):
+    for cond, rules in criteria.items():
+        summary = results.get(cond, {}).get(description)
+        if summary is None:
             continue
-        for metric, (op, threshold) in rules.items():
-            value = results[cond][metric]
-            verdicts[f"{cond}/{metric}"] = value >= threshold if op == ">=" else value <= threshold
+        for metric, rule in rules.items():
+            op, threshold = parse_rule(f"{cond}.{metric}", rule)
+            if metric not in summary:
+                raise ValueError(
+                    f"criterion {cond}.{metric}: no such metric; metrics: {sorted(summary)}"
+                )
+            value = summary[metric]
+            passed = value is not None and bool(_OPS[op](value, threshold))
+            verdicts[f"{cond}/{metric}"] = {
+                "value": value,
+                "op": op,
+                "threshold": threshold,
+                "passed": passed,
+            }
     return verdicts
+
+
+__all__ = [
+    "DEFAULT_BAND",
+    "as_conditions",
+    "check_criteria",
+    "evaluate_conditions",
+    "group_by_command",
+    "make_condition_env",
+    "record_condition_videos",
+]

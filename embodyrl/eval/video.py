@@ -1,5 +1,9 @@
 """Render an evaluation episode of one env to frames (headless), for GIFs and W&B.
 
+The episode runs through the same rollout as the metrics
+(:func:`~embodyrl.eval.rollout.run_trials`); the frames are drawn afterwards from the probed
+truth (trunk pose and joint angles), so videos show exactly the trials that were measured.
+
 MuJoCo picks its OpenGL backend when it is first imported. ``import embodyrl`` chooses OSMesa
 when its library is installed and ``MUJOCO_GL`` is unset; elsewhere set ``MUJOCO_GL=egl`` (or
 ``osmesa``) before anything imports mujoco.
@@ -7,14 +11,17 @@ when its library is installed and ``MUJOCO_GL`` is unset; elsewhere set ``MUJOCO
 
 from __future__ import annotations
 
+import os
+from pathlib import Path
+
 import mujoco
 import numpy as np
 import torch
 from tensordict.nn import TensorDictModuleBase
 from torchrl.envs import EnvBase
-from torchrl.envs.utils import ExplorationType, set_exploration_type
 
-from embodyrl.eval.locomotion import base_go2
+from embodyrl.eval.rollout import PROBE, base_go2, run_trials
+from embodyrl.keys import NEXT
 
 
 def playback_fps(env: EnvBase, every: int) -> int:
@@ -29,6 +36,15 @@ def _camera(model: mujoco.MjModel, distance: float) -> mujoco.MjvCamera:
     cam.trackbodyid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "trunk")
     cam.distance, cam.azimuth, cam.elevation = distance, 135.0, -20.0
     return cam
+
+
+def _poses(env: EnvBase, policy: TensorDictModuleBase, num_steps: int, env_index: int):
+    """qpos [num_steps, nq] of env ``env_index``: the state before each step."""
+    traj = run_trials(env, policy, num_steps)[env_index]
+    parts = ("base_pos", "base_quat", "joint_pos")
+    start = torch.cat([traj["start", k] for k in parts], -1).unsqueeze(0)
+    after = torch.cat([traj["steps", NEXT, PROBE, k] for k in parts], -1)
+    return torch.cat([start, after[:-1]]).double().numpy()
 
 
 @torch.no_grad()
@@ -53,8 +69,7 @@ def record_episode(
     go2 = base_go2(env)
     if not 0 <= env_index < go2.num_envs:
         raise IndexError(f"env_index {env_index} is out of range for {go2.num_envs} envs")
-    model = go2.sim.env_model(env_index)
-    data = mujoco.MjData(model)
+    model, _ = go2.render_state(env_index)
     try:
         renderer = mujoco.Renderer(model, height, width)
     except Exception as e:  # no display / no EGL / no OSMesa
@@ -62,22 +77,30 @@ def record_episode(
             "could not create an OpenGL context for rendering; on a headless machine set "
             f"MUJOCO_GL=egl or MUJOCO_GL=osmesa before importing mujoco ({e})"
         ) from e
-    camera = _camera(model, distance)
-    frames = []
+    data, camera, frames = mujoco.MjData(model), _camera(model, distance), []
     try:
-        td = env.reset()
-        with set_exploration_type(ExplorationType.DETERMINISTIC):
-            for step in range(num_steps):
-                if step % every == 0:
-                    data.qpos[:] = go2.sim.qpos[env_index].double().numpy()
-                    mujoco.mj_forward(model, data)
-                    renderer.update_scene(data, camera)
-                    frames.append(renderer.render().copy())
-                td = policy(td)
-                _, td = env.step_and_maybe_reset(td)
+        for qpos in _poses(env, policy, num_steps, env_index)[::every]:
+            data.qpos[:] = qpos
+            mujoco.mj_forward(model, data)
+            renderer.update_scene(data, camera)
+            frames.append(renderer.render().copy())
     finally:
         renderer.close()
     return np.stack(frames)
 
 
-__all__ = ["playback_fps", "record_episode"]
+def save_gif(frames: np.ndarray, path: str | os.PathLike, fps: int) -> Path:
+    """Write uint8 frames [T, H, W, 3] as a looping GIF (Pillow). Returns the path."""
+    from PIL import Image
+
+    frames = np.asarray(frames)
+    if frames.ndim != 4 or frames.shape[-1] != 3 or frames.dtype != np.uint8 or not len(frames):
+        raise ValueError(f"frames must be uint8 [T, H, W, 3], got {frames.dtype} {frames.shape}")
+    images = [Image.fromarray(f) for f in frames]
+    path = Path(path)
+    duration = max(1, round(1000 / max(fps, 1)))
+    images[0].save(path, save_all=True, append_images=images[1:], duration=duration, loop=0)
+    return path
+
+
+__all__ = ["playback_fps", "record_episode", "save_gif"]

@@ -1,5 +1,5 @@
-"""Evaluation videos: frames follow the chosen env's state, GIFs and model cards get written,
-and a missing OpenGL backend is a clear error (training only warns)."""
+"""Evaluation videos: frames follow the chosen env's state, GIFs get written, and a missing
+OpenGL backend is a clear error (the periodic evaluator only warns: tests/eval/test_periodic.py)."""
 
 from __future__ import annotations
 
@@ -14,7 +14,6 @@ from embodyrl.eval.conditions import make_condition_env, record_condition_videos
 from embodyrl.eval.video import record_episode
 from embodyrl.modules import URMAConfig, make_urma_actor
 from embodyrl.tasks.factory import make_env
-from tests.training.test_ppo_recipe import QUICK, make_cfg
 
 SMALL = URMAConfig(latent_dim=8, mask_dim=4, core_sizes=(16,), decoder_hidden=8, critic_sizes=(16,))
 
@@ -35,6 +34,15 @@ class FakeRenderer:
 
     def close(self):
         pass
+
+
+class ByteRenderer(FakeRenderer):
+    """A FakeRenderer with real image bytes (as GIF writing needs)."""
+
+    def render(self):
+        return (super().render() * 1000.0 % 256).astype(
+            np.uint8
+        )  # frames differ as the robot moves
 
 
 @pytest.fixture
@@ -62,7 +70,8 @@ def test_frames_follow_the_chosen_env(fake_renderer):
         record_episode(env, policy_for(env), num_steps=2, every=0)
 
 
-def test_condition_videos_are_gifs(fake_renderer, tmp_path):
+def test_condition_videos_are_gifs(monkeypatch, tmp_path):
+    monkeypatch.setattr(video_mod.mujoco, "Renderer", ByteRenderer)
     env = make_condition_env("payload_5kg", 1, seed=0)
     paths = record_condition_videos(policy_for(env), ["payload_5kg"], tmp_path, num_steps=6)
     assert paths == [tmp_path / "payload_5kg.gif"]
@@ -78,24 +87,6 @@ def test_no_gl_is_a_clear_error(monkeypatch):
     env = make_env(1, seed=0)
     with pytest.raises(RuntimeError, match="MUJOCO_GL=egl"):
         record_episode(env, policy_for(env), num_steps=2)
-
-
-def test_training_logs_a_video_or_warns(tmp_path, monkeypatch):
-    from embodyrl.training.ppo import PPOTrainer
-
-    monkeypatch.setattr(video_mod.mujoco, "Renderer", FakeRenderer)
-    trainer = PPOTrainer(make_cfg(*QUICK, "eval.video=true", "eval.video_steps=4"), tmp_path)
-    trainer.train()  # eval.every=2 in the smoke preset: one video at iteration 2
-    assert sorted(p.name for p in (tmp_path / "videos").iterdir()) == ["eval_video_000000002.gif"]
-
-    def no_context(*args, **kwargs):
-        raise mujoco.FatalError("no display")
-
-    monkeypatch.setattr(video_mod.mujoco, "Renderer", no_context)
-    trainer = PPOTrainer(make_cfg(*QUICK, "eval.video=true"), tmp_path / "nogl")
-    with pytest.warns(UserWarning, match="no evaluation video at iteration 7"):
-        assert trainer.log_video(7) is None
-    trainer.logger.close()
 
 
 def test_real_headless_render():

@@ -1,0 +1,57 @@
+"""Description probes: run a policy on the true description, the canonical Go2's, or another
+condition's (``description=true|nominal|<condition>``).
+
+``true`` is the paper's *Oracle* (the env's own description); ``nominal`` its *No Adaptation*
+baseline (the base policy told it is the intact Go2); a condition name gives every trial that
+condition's description (its embodiment on the nominal robot, without the band's draws).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+from tensordict.nn import TensorDictModuleBase, TensorDictSequential
+
+from embodyrl.eval.rollout import base_go2
+from embodyrl.modules.description_source import description_source_of, nominal_description_source
+from embodyrl.tasks.condition_env import make_condition_env
+from embodyrl.tasks.conditions import resolve_conditions
+
+TRUE, NOMINAL = "true", "nominal"
+LABELS = {TRUE: "Oracle", NOMINAL: "No Adaptation"}
+
+
+def description_name(value: Any) -> str:
+    """``true`` (also YAML's boolean true), ``nominal`` or a condition name, as a string."""
+    if value is True:
+        return TRUE
+    if not isinstance(value, str) or not value:
+        raise ValueError(f"description={value!r}: use true, nominal or a condition name")
+    return value
+
+
+def probe_policy(
+    policy: TensorDictModuleBase, description: Any, env_cfg: Mapping[str, Any] | None = None
+) -> TensorDictModuleBase:
+    """``policy`` fed the chosen description (see the module docstring)."""
+    name = description_name(description)
+    if name == TRUE:
+        return policy
+    if name == NOMINAL:
+        source = nominal_description_source()
+    else:
+        try:
+            condition = resolve_conditions([name])[0]
+        except ValueError as e:
+            raise ValueError(
+                f"description={name!r}: not true, nominal or a condition ({e})"
+            ) from None
+        env = make_condition_env(condition, 1, seed=0, env_cfg=env_cfg, band=None, nthread=1)
+        env.reset()
+        source = description_source_of(base_go2(env))
+        env.close()
+    return TensorDictSequential(source, policy)
+
+
+__all__ = ["LABELS", "NOMINAL", "TRUE", "description_name", "probe_policy"]

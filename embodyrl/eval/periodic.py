@@ -1,0 +1,125 @@
+"""``PeriodicEvaluator``: the trainer's evaluator (contract 6), built from a recipe's ``eval:``.
+
+``evaluator(policy, iteration) -> (metrics, videos)``: every ``every`` iterations it runs the
+deterministic policy for one episode on ``num_envs`` trials of the nominal robot under random
+commands (``eval/<metric>``) and of each of ``conditions`` (``eval/<condition>/<metric>``),
+under the evaluation band; with ``video`` it also renders one trial of ``video_condition``.
+Each evaluation rebuilds its envs from the same seed, so every iteration meets the same
+trials and the curves compare like with like.
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+from tensordict.nn import TensorDictModuleBase
+
+from embodyrl.config_utils import to_plain
+from embodyrl.eval.conditions import DEFAULT_BAND, evaluate_conditions
+from embodyrl.eval.descriptions import TRUE
+from embodyrl.eval.video import playback_fps, record_episode
+from embodyrl.tasks.condition_env import make_condition_env
+from embodyrl.tasks.conditions import Condition, resolve_conditions
+
+#: The ``eval:`` keys and their defaults.
+DEFAULTS: dict[str, Any] = {
+    "every": 25,
+    "num_envs": 64,
+    "steps": None,
+    "conditions": [],
+    "video": False,
+    "video_condition": None,
+    "video_steps": 250,
+}
+BASELINE = "nominal"  # the condition logged without a prefix: intact robot, random commands
+
+Videos = dict[str, tuple[np.ndarray, int]]
+
+
+def _integer(key: str, value: Any, low: int, allow_none: bool = False) -> int | None:
+    if value is None and allow_none:
+        return None
+    if isinstance(value, bool) or not isinstance(value, int) or value < low:
+        allowed = f"an integer >= {low}" + (" or null" if allow_none else "")
+        raise ValueError(f"eval.{key}={value!r} is not allowed: use {allowed}")
+    return value
+
+
+class PeriodicEvaluator:
+    """See the module docstring. ``eval_cfg`` holds the keys of :data:`DEFAULTS`;
+    ``env_cfg`` the recipe's env overrides; ``seed`` the evaluation seed."""
+
+    def __init__(
+        self, eval_cfg: Mapping[str, Any] | None, env_cfg: Mapping[str, Any] | None, seed: int
+    ) -> None:
+        cfg = dict(to_plain(eval_cfg) or {})
+        unknown = sorted(set(cfg) - set(DEFAULTS))
+        if unknown:
+            raise ValueError(
+                f"unknown eval keys {unknown} ({', '.join(f'{k}={cfg[k]!r}' for k in unknown)}); "
+                f"allowed: {sorted(DEFAULTS)}"
+            )
+        cfg = {**DEFAULTS, **cfg}
+        self.every = _integer("every", cfg["every"], 0)
+        self.num_envs = _integer("num_envs", cfg["num_envs"], 1)
+        self.steps = _integer("steps", cfg["steps"], 1, allow_none=True)
+        self.video_steps = _integer("video_steps", cfg["video_steps"], 1)
+        if not isinstance(cfg["video"], bool):
+            raise ValueError(f"eval.video={cfg['video']!r} is not allowed: use true or false")
+        self.video = cfg["video"]
+        self.conditions = self._resolve("conditions", [BASELINE, *(cfg["conditions"] or [])])
+        video_condition = cfg["video_condition"] or BASELINE
+        self.video_condition = self._resolve("video_condition", [video_condition])[0]
+        self.env_cfg = to_plain(env_cfg)
+        self.seed = int(seed)
+
+    @staticmethod
+    def _resolve(key: str, entries: list[Any]) -> list[Condition]:
+        try:
+            return resolve_conditions(entries)
+        except ValueError as e:
+            raise ValueError(f"eval.{key}={entries!r} is not allowed: {e}") from None
+
+    def due(self, iteration: int) -> bool:
+        """Whether ``iteration`` is an evaluation iteration."""
+        return self.every > 0 and iteration % self.every == 0
+
+    def __call__(
+        self, policy: TensorDictModuleBase, iteration: int
+    ) -> tuple[dict[str, float], Videos]:
+        if not self.due(iteration):
+            return {}, {}
+        results = evaluate_conditions(
+            policy,
+            self.conditions,
+            trials=self.num_envs,
+            seed=self.seed,
+            env_cfg=self.env_cfg,
+            num_steps=self.steps,
+        )
+        metrics = {}
+        for name, by_description in results.items():
+            prefix = "eval/" if name == BASELINE else f"eval/{name}/"
+            for key, value in by_description[TRUE].items():
+                if value is not None:
+                    metrics[prefix + key] = float(value)
+        return metrics, self._videos(policy, iteration)
+
+    def _videos(self, policy: TensorDictModuleBase, iteration: int) -> Videos:
+        if not self.video:
+            return {}
+        env = make_condition_env(self.video_condition, 1, self.seed, self.env_cfg, DEFAULT_BAND)
+        try:
+            frames = record_episode(env, policy, self.video_steps, every=2)
+        except RuntimeError as e:
+            warnings.warn(f"no evaluation video at iteration {iteration}: {e}", stacklevel=2)
+            return {}
+        finally:
+            env.close()
+        return {"eval_video": (frames, playback_fps(env, every=2))}
+
+
+__all__ = ["DEFAULTS", "PeriodicEvaluator"]

@@ -1,0 +1,157 @@
+"""Markdown tables of evaluation results (``eval.json``), rendered by code, never typed.
+
+``results`` is ``{condition: {description: summary}}`` as :func:`embodyrl.eval.conditions.
+evaluate_conditions` returns it; an older flat ``{condition: summary}`` is read as the true
+description only.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+from embodyrl.eval.descriptions import LABELS, NOMINAL, TRUE
+
+Results = Mapping[str, Mapping[str, Mapping[str, Any]]]
+
+
+def nested(results: Mapping[str, Mapping[str, Any]]) -> dict[str, dict[str, Mapping[str, Any]]]:
+    """``{condition: {description: summary}}``, also from the older flat form."""
+    out = {}
+    for cond, entry in results.items():
+        flat = not all(isinstance(v, Mapping) for v in entry.values())
+        out[cond] = {TRUE: entry} if flat else dict(entry)
+    return out
+
+
+def _num(value: Any, fmt: str = ".2f") -> str:
+    return "-" if value is None else format(value, fmt)
+
+
+def survival_cell(s: Mapping[str, Any]) -> str:
+    """``0.93 [0.86, 0.97] (n=100)``."""
+    if "survival" not in s:
+        return "-"
+    if "survival_ci_low" not in s:
+        return _num(s["survival"])
+    return (
+        f"{s['survival']:.2f} [{s['survival_ci_low']:.2f}, {s['survival_ci_high']:.2f}] "
+        f"(n={s['trials']})"
+    )
+
+
+def _distance_cell(s: Mapping[str, Any]) -> str:
+    if "distance_m" not in s:
+        return "-"
+    return f"{s['distance_m']:.2f} / {s['commanded_distance_m']:.1f}"
+
+
+def _return_cell(s: Mapping[str, Any]) -> str:
+    if "return_ci_low" not in s:
+        return _num(s.get("return"), ".1f")
+    return f"{s['return']:.1f} ± {(s['return_ci_high'] - s['return_ci_low']) / 2:.1f}"
+
+
+def command_cell(s: Mapping[str, Any]) -> str:
+    """The mean command as ``vx, vy, yaw``."""
+    if "cmd_vx" not in s:
+        return "-"
+    return f"{s['cmd_vx']:.2f}, {s['cmd_vy']:.2f}, {s['cmd_yaw_rate']:.2f}"
+
+
+def comparison_table(results: Results) -> list[str]:
+    """Per condition: Oracle (true description) against No Adaptation (nominal), on the same
+    trials: survival with its 95 % Wilson interval, world-frame distance along the command
+    (achieved / commanded, m) and return (mean ± 95 % CI half-width)."""
+    rows = nested(results)
+    probes = [d for d in (TRUE, NOMINAL) if any(d in r for r in rows.values())]
+    head = ["condition", "command (vx, vy, yaw)"]
+    for d in probes:
+        label = LABELS[d]
+        head += [f"{label}: survival [95% CI]", f"{label}: distance (m)", f"{label}: return"]
+    lines = ["| " + " | ".join(head) + " |", "|---" * len(head) + "|"]
+    for cond, by_desc in rows.items():
+        first = next(iter(by_desc.values()))
+        cells = [cond, command_cell(first)]
+        for d in probes:
+            s = by_desc.get(d, {})
+            cells += [survival_cell(s), _distance_cell(s), _return_cell(s)]
+        lines.append("| " + " | ".join(cells) + " |")
+    return lines
+
+
+_DETAIL = (
+    ("fell", "fell", ".2f"),
+    ("overspeed", "over 15 rad/s", ".2f"),
+    ("time_to_failure_s", "time to failure (s)", ".1f"),
+    ("heading_deviation_rad", "heading dev. (rad)", ".2f"),
+    ("tracking_xy", "tracking xy", ".2f"),
+    ("tracking_yaw", "tracking yaw", ".2f"),
+    ("vx", "vx (m/s)", ".2f"),
+    ("vy", "vy (m/s)", ".2f"),
+    ("yaw_rate", "yaw rate (rad/s)", ".2f"),
+    ("joint_speed_p50", "joint speed p50", ".1f"),
+    ("joint_speed_p99", "p99", ".1f"),
+    ("joint_speed_max", "max (rad/s)", ".1f"),
+)
+
+
+def detail_table(results: Results) -> list[str]:
+    """Per condition and description: why trials failed, per-axis achieved velocity (whole
+    episode, zero after a failure) and the joint-speed distribution."""
+    head = ["condition", "description", *(title for _, title, _ in _DETAIL)]
+    lines = ["| " + " | ".join(head) + " |", "|---" * len(head) + "|"]
+    for cond, by_desc in nested(results).items():
+        for desc, s in by_desc.items():
+            cells = [cond, LABELS.get(desc, desc)]
+            cells += [_num(s.get(key), fmt) for key, _, fmt in _DETAIL]
+            lines.append("| " + " | ".join(cells) + " |")
+    return lines
+
+
+def criteria_lines(verdicts: Mapping[str, Any]) -> list[str]:
+    """One line per criterion: ``- fr_leg_0.3/survival: FAIL (0.00; needs >= 0.8)``."""
+    lines = []
+    for key, v in verdicts.items():
+        if isinstance(v, Mapping):
+            mark = "PASS" if v["passed"] else "**FAIL**"
+            lines.append(
+                f"- {key}: {mark} ({_num(v['value'], '.3f')}; needs {v['op']} {v['threshold']:g})"
+            )
+        else:
+            lines.append(f"- {key}: {'PASS' if v else '**FAIL**'}")
+    return lines
+
+
+def failed_criteria(verdicts: Mapping[str, Any]) -> list[str]:
+    """Names of the criteria that failed."""
+    return [k for k, v in verdicts.items() if not (v["passed"] if isinstance(v, Mapping) else v)]
+
+
+def protocol_line(protocol: Mapping[str, Any] | None) -> str:
+    """One sentence saying how the numbers were measured."""
+    if not protocol:
+        return (
+            "Protocol: not recorded (numbers from the old protocol: one deterministic "
+            "trajectory per condition)."
+        )
+    return (
+        f"Protocol: {protocol['trials']} trials per condition (seed {protocol['seed']}), "
+        f"{protocol['episode_s']:g}-s episodes, deterministic policy, evaluation band of "
+        "docs/evaluation.md (random start heading, small roll/pitch, narrow friction/motor/PD/"
+        f"nominal draws, sensor noise {'on' if protocol['band']['sensor_noise'] else 'off'}), "
+        f"failure = fall or any joint above {protocol['failure']['joint_speed_limit']} rad/s; "
+        f"evaluated at commit `{protocol.get('commit', '?')[:12]}`."
+    )
+
+
+__all__ = [
+    "command_cell",
+    "comparison_table",
+    "criteria_lines",
+    "detail_table",
+    "failed_criteria",
+    "nested",
+    "protocol_line",
+    "survival_cell",
+]

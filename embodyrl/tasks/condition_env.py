@@ -1,0 +1,113 @@
+"""The env batch of one or more conditions: each env one trial, its values from the band.
+
+Env ``c * trials + i`` is trial ``i`` of the ``c``-th condition. Every randomisation term is
+fixed per env (so trials do not drift across auto-resets): the condition's value where it sets
+one, else the band's draw for trial ``i``, else the term's nominal value. A fixed command uses
+the env's own ``CommandConfig`` (range low == high on every axis, no resampling, no zero
+commands), so no extra machinery is needed.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import torch
+from torchrl.envs import TransformedEnv
+
+from embodyrl.config_utils import to_plain
+from embodyrl.embodiment.terms import STATE_TERMS, TERM_WIDTH, default_terms, fixed_tensor
+from embodyrl.tasks.band import EvaluationBand
+from embodyrl.tasks.conditions import Condition, resolve_conditions
+from embodyrl.tasks.factory import make_env
+
+
+def condition_env_cfg(
+    condition: Condition, env_cfg: Mapping[str, Any] | None, band: EvaluationBand | None
+) -> dict[str, Any]:
+    """``env_cfg`` (overrides of ``Go2EnvConfig``) with the condition's command and the band's
+    sensor noise."""
+    cfg = dict(to_plain(env_cfg) or {})
+    if condition.command is not None:
+        c = condition.command
+        cfg["commands"] = {
+            **cfg.get("commands", {}),
+            "vx": (c.vx, c.vx),
+            "vy": (c.vy, c.vy),
+            "yaw_rate": (c.yaw_rate, c.yaw_rate),
+            "resample_prob": 0.0,
+            "zero_prob": 0.0,
+            "deadband": 0.0,
+        }
+    if band is not None and band.sensor_noise:
+        cfg["sensor_noise"] = {**cfg.get("sensor_noise", {}), "enabled": True}
+    return cfg
+
+
+def _term_rows(
+    name: str, condition: Condition, trials: int, draws: Mapping[str, torch.Tensor]
+) -> torch.Tensor:
+    if name in condition.embodiment:
+        value = fixed_tensor(name, condition.embodiment[name])
+        if value.shape[0] not in (1, trials):
+            raise ValueError(
+                f"condition {condition.name!r}: term {name!r} has {value.shape[0]} rows for "
+                f"{trials} trials (give one value or one row per trial)"
+            )
+        return value.expand(trials, TERM_WIDTH[name])
+    if name in draws:
+        return draws[name]
+    return torch.full((trials, TERM_WIDTH[name]), default_terms()[name].nominal)
+
+
+def condition_randomization(
+    conditions: Sequence[Condition], trials: int, seed: int, band: EvaluationBand | None
+) -> dict[str, Any]:
+    """Keyword arguments of ``EmbodimentRandomization`` for the stacked conditions."""
+    draws = band.draw(trials, seed) if band is not None else {}
+    terms: dict[str, Any] = {
+        name: {
+            "enabled": True,
+            "fixed": torch.cat([_term_rows(name, c, trials, draws) for c in conditions]),
+        }
+        for name in STATE_TERMS
+    }
+    push = any(c.push for c in conditions) or (band is not None and band.pushes)
+    terms["push"] = {"enabled": push}
+    return {"terms": terms, "curriculum": None}
+
+
+def make_condition_env(
+    conditions: Condition | str | Sequence[Condition | str],
+    trials: int,
+    seed: int,
+    env_cfg: Mapping[str, Any] | None = None,
+    band: EvaluationBand | None = None,
+    *,
+    nthread: int | None = None,
+) -> TransformedEnv:
+    """One env batch of ``len(conditions) * trials`` envs (see the module docstring).
+
+    ``band=None`` starts every trial from the nominal pose with no nuisance draws and no sensor
+    noise (a clean, deterministic setting). The conditions must share one command and one push
+    setting (:attr:`Condition.batch_key`).
+    """
+    if isinstance(conditions, Condition | str):
+        conditions = [conditions]
+    conds = [c if isinstance(c, Condition) else resolve_conditions([c])[0] for c in conditions]
+    if not conds:
+        raise ValueError("make_condition_env needs at least one condition")
+    if isinstance(trials, bool) or not isinstance(trials, int) or trials < 1:
+        raise ValueError(f"trials must be an integer >= 1, got {trials!r}")
+    keys = {c.batch_key for c in conds}
+    if len(keys) > 1:
+        raise ValueError(
+            f"conditions {[c.name for c in conds]} differ in command or pushes "
+            f"({sorted(keys, key=str)}); only conditions with one command share an env"
+        )
+    cfg = condition_env_cfg(conds[0], env_cfg, band)
+    randomization = condition_randomization(conds, trials, seed, band)
+    return make_env(len(conds) * trials, seed, cfg, randomization, nthread=nthread)
+
+
+__all__ = ["condition_env_cfg", "condition_randomization", "make_condition_env"]

@@ -1,0 +1,121 @@
+"""The evaluation's numbers on scripted robots with hand-computed answers: the failure rule
+(fall, overspeed), post-failure steps as zero, world-frame distance (a circling robot goes
+nowhere), heading, per-axis velocities, the joint-speed distribution and the intervals."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+import torch
+
+from embodyrl.eval.locomotion import evaluate_policy, evaluate_trials
+from embodyrl.eval.metrics import FailureRule, mean_interval, wilson_interval
+from tests.eval.scripted_robot import FULL_CIRCLE, ScriptedRobot, still_policy
+
+T, DT = 50, 0.02
+
+
+def walker(n=1, **kw):
+    """Robots that track a 0.5 m/s forward command perfectly unless told otherwise."""
+    args = {"command": [[0.5, 0.0, 0.0]] * n, "velocity": [[0.5, 0.0]] * n, "yaw_rate": [0.0] * n}
+    args.update(kw)
+    return ScriptedRobot(episode_length=T, dt=DT, **args)
+
+
+def test_a_perfect_walker_survives_with_full_marks():
+    r = evaluate_policy(walker(start_yaw=[1.0]), still_policy())
+    assert r["survival"] == 1.0 and r["fell"] == 0.0 and r["overspeed"] == 0.0
+    assert r["time_to_failure_s"] is None and r["time_alive_s"] == pytest.approx(T * DT)
+    assert r["tracking_xy"] == pytest.approx(1.0) and r["tracking_yaw"] == pytest.approx(1.0)
+    # world-frame progress along the command turned by the start heading of 1 rad
+    assert r["distance_m"] == pytest.approx(0.5 * T * DT, rel=1e-5)
+    assert r["commanded_distance_m"] == pytest.approx(0.5 * T * DT)
+    assert r["heading_deviation_rad"] == pytest.approx(0.0, abs=1e-5)
+    assert r["vx"] == pytest.approx(0.5) and r["cmd_vx"] == pytest.approx(0.5)
+    assert r["return"] == pytest.approx(T)
+
+
+def test_a_fall_at_a_known_step_counts_the_rest_of_the_episode_as_zero():
+    k = 20  # terminates on the 20th step: 19 steps count
+    r = evaluate_policy(walker(fall_step=[k]), still_policy())
+    assert r["survival"] == 0.0 and r["fell"] == 1.0 and r["overspeed"] == 0.0
+    assert r["time_to_failure_s"] == pytest.approx((k - 1) * DT)
+    assert r["tracking_xy"] == pytest.approx((k - 1) / T)  # not 1.0, the alive-steps average
+    assert r["vx"] == pytest.approx(0.5 * (k - 1) / T)
+    assert r["distance_m"] == pytest.approx(0.5 * (k - 1) * DT, rel=1e-5)
+    assert r["return"] == pytest.approx(k - 1)
+    assert r["progress_speed"] == pytest.approx(r["distance_m"] / (T * DT))
+
+
+def test_one_joint_over_the_speed_limit_is_a_failure_and_the_rule_is_configurable():
+    robots = walker(spike_step=[10])
+    r = evaluate_policy(robots, still_policy())
+    assert r["survival"] == 0.0 and r["overspeed"] == 1.0 and r["fell"] == 0.0
+    assert r["time_to_failure_s"] == pytest.approx(9 * DT)
+    assert r["joint_speed_max"] == pytest.approx(20.0)  # the failing step is in the distribution
+    assert r["joint_speed_p50"] == pytest.approx(1.0)
+    lenient = evaluate_policy(walker(spike_step=[10]), still_policy(), rule=FailureRule(25.0))
+    off = evaluate_policy(walker(spike_step=[10]), still_policy(), rule=FailureRule(None))
+    assert lenient["survival"] == 1.0 and off["survival"] == 1.0
+    assert off["joint_speed_max"] == pytest.approx(20.0)
+
+
+def test_a_circling_robot_scores_well_in_the_body_frame_but_goes_nowhere():
+    # body-frame velocity exactly the command, while yawing one full circle per episode
+    omega = FULL_CIRCLE / (T * DT)
+    r = evaluate_policy(walker(yaw_rate=[omega]), still_policy())
+    assert r["tracking_xy"] == pytest.approx(1.0) and r["vx"] == pytest.approx(0.5)
+    assert abs(r["distance_m"]) < 0.02 * r["commanded_distance_m"]
+    assert r["yaw_rate"] == pytest.approx(omega) and r["tracking_yaw"] < 0.01
+    half = evaluate_policy(walker(yaw_rate=[omega / 2]), still_policy())  # half a circle
+    assert half["heading_deviation_rad"] == pytest.approx(math.pi, abs=1e-3)
+
+
+def test_a_turning_command_is_followed_along_its_arc():
+    omega = 0.5
+    robots = walker(command=[[0.5, 0.0, omega]], yaw_rate=[omega], start_yaw=[-2.0])
+    r = evaluate_policy(robots, still_policy())
+    assert r["distance_m"] == pytest.approx(r["commanded_distance_m"], rel=1e-3)
+    assert r["heading_deviation_rad"] == pytest.approx(0.0, abs=1e-4)
+
+
+def test_trials_are_summarised_together_and_separately():
+    robots = walker(n=4, fall_step=[None, 5, None, 30], spike_step=[None, None, 12, None])
+    per_trial = evaluate_trials(robots, still_policy())
+    assert per_trial["failed"].tolist() == [False, True, True, True]
+    assert per_trial["fell"].tolist() == [False, True, False, True]
+    assert per_trial["overspeed"].tolist() == [False, False, True, False]
+    torch.testing.assert_close(per_trial["time_alive_s"], torch.tensor([50, 4, 11, 29]) * DT)
+    r = evaluate_policy(walker(n=4, fall_step=[None, 5, None, 30]), still_policy())
+    assert r["trials"] == 4 and r["survival"] == 0.5
+    assert (r["survival_ci_low"], r["survival_ci_high"]) == pytest.approx(wilson_interval(2, 4))
+
+
+def test_num_steps_must_stay_inside_the_first_episode():
+    with pytest.raises(ValueError, match=r"num_steps=51 must lie in \[1, 50\]"):
+        evaluate_policy(walker(), still_policy(), num_steps=51)
+    short = evaluate_policy(walker(), still_policy(), num_steps=10)
+    assert short["episode_s"] == pytest.approx(10 * DT) and short["return"] == 10
+
+
+def test_wilson_interval_values():
+    assert wilson_interval(0, 10) == pytest.approx((0.0, 0.27753), abs=1e-5)
+    assert wilson_interval(10, 10) == pytest.approx((0.72247, 1.0), abs=1e-5)
+    assert wilson_interval(5, 10) == pytest.approx((0.23659, 0.76341), abs=1e-5)
+    assert wilson_interval(95, 100) == pytest.approx((0.88825, 0.97846), abs=1e-5)
+    with pytest.raises(ValueError, match="trials must be >= 1"):
+        wilson_interval(0, 0)
+
+
+def test_mean_interval_of_the_return():
+    mean, low, high = mean_interval(torch.tensor([1.0, 2.0, 3.0, 4.0]))
+    half = 1.959964 * math.sqrt(5 / 3) / 2
+    assert (mean, low, high) == pytest.approx((2.5, 2.5 - half, 2.5 + half))
+
+
+def test_failure_rule_rejects_nonsense():
+    with pytest.raises(ValueError, match="joint_speed_limit=-1"):
+        FailureRule(-1)
+    with pytest.raises(ValueError, match="joint_speed_limit='fast'"):
+        FailureRule("fast")

@@ -1,0 +1,116 @@
+"""Generated reports: tables and cards come from eval.json, only marked document sections are
+rewritten, and the committed artifacts can be re-rendered without touching policy.pt."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+import torch
+
+from embodyrl.reports.model_card import render_card, write_evaluation
+from embodyrl.reports.results_doc import update_document
+from embodyrl.reports.tables import comparison_table, criteria_lines, detail_table, survival_cell
+
+SUMMARY = {
+    "trials": 100,
+    "episode_s": 20.0,
+    "survival": 0.93,
+    "survival_ci_low": 0.862,
+    "survival_ci_high": 0.966,
+    "fell": 0.05,
+    "overspeed": 0.02,
+    "time_to_failure_s": 4.25,
+    "distance_m": 8.123,
+    "commanded_distance_m": 10.0,
+    "return": 40.0,
+    "return_ci_low": 38.0,
+    "return_ci_high": 42.0,
+    "cmd_vx": 0.5,
+    "cmd_vy": 0.0,
+    "cmd_yaw_rate": 0.0,
+}
+RESULTS = {
+    "fr_leg_0.3": {
+        "true": SUMMARY,
+        "nominal": {**SUMMARY, "survival": 0.1, "time_to_failure_s": None},
+    }
+}
+VERDICTS = {
+    "fr_leg_0.3/survival": {"value": 0.93, "op": ">=", "threshold": 0.8, "passed": True},
+    "fr_leg_0.3/progress_speed": {"value": 0.2, "op": ">=", "threshold": 0.25, "passed": False},
+}
+PROTOCOL = {
+    "trials": 100,
+    "seed": 123,
+    "episode_s": 20.0,
+    "band": {"sensor_noise": True},
+    "failure": {"joint_speed_limit": 15.0},
+    "commit": "abc123",
+    "command": "python recipes/evaluate_locomotion.py checkpoint=x",
+}
+
+
+def test_tables_show_oracle_against_no_adaptation():
+    table = comparison_table(RESULTS)
+    assert table[0].count("Oracle") == 3 and table[0].count("No Adaptation") == 3
+    assert table[2] == (
+        "| fr_leg_0.3 | 0.50, 0.00, 0.00 | 0.93 [0.86, 0.97] (n=100) | 8.12 / 10.0 | 40.0 ± 2.0 "
+        "| 0.10 [0.86, 0.97] (n=100) | 8.12 / 10.0 | 40.0 ± 2.0 |"
+    )
+    detail = detail_table(RESULTS)
+    assert detail[2].startswith("| fr_leg_0.3 | Oracle | 0.05 | 0.02 | 4.2 |")
+    assert detail[3].startswith("| fr_leg_0.3 | No Adaptation | 0.05 | 0.02 | - |")
+    assert survival_cell({"survival": 1.0}) == "1.00"  # an older flat summary still renders
+    assert criteria_lines(VERDICTS) == [
+        "- fr_leg_0.3/survival: PASS (0.930; needs >= 0.8)",
+        "- fr_leg_0.3/progress_speed: **FAIL** (0.200; needs >= 0.25)",
+    ]
+
+
+def fake_artifact(tmp_path):
+    state = {
+        "counters": {"frames": 1000, "iteration": 2, "wall_clock_s": 60.0, "resumes": 0},
+        "config": {"run_name": "toy"},
+        "commits": ["c1"],
+    }
+    torch.save(state, tmp_path / "policy.pt")
+    write_evaluation(tmp_path, RESULTS, VERDICTS, notes="A toy.", protocol=PROTOCOL)
+    return state
+
+
+def test_the_card_is_rendered_from_eval_json(tmp_path):
+    fake_artifact(tmp_path)
+    before = (tmp_path / "policy.pt").read_bytes()
+    text = render_card(tmp_path).read_text()
+    assert (tmp_path / "policy.pt").read_bytes() == before
+    assert "A toy." in text and "100 trials per condition (seed 123)" in text
+    assert "**Fails 1 of 2 criteria: fr_leg_0.3/progress_speed.**" in text
+    assert "| fr_leg_0.3 | 0.50, 0.00, 0.00 | 0.93 [0.86, 0.97]" in text
+    assert PROTOCOL["command"] in text
+    saved = json.loads((tmp_path / "eval.json").read_text())
+    assert saved["results"] == RESULTS and saved["criteria"] == VERDICTS
+
+
+def test_only_the_marked_sections_of_a_document_are_regenerated(tmp_path):
+    art = tmp_path / "toy"
+    art.mkdir()
+    fake_artifact(art)
+    doc = tmp_path / "results.md"
+    doc.write_text(
+        "# Results\nhand-written intro\n<!-- BEGIN GENERATED: toy -->\nold table\n"
+        "<!-- END GENERATED: toy -->\nhand-written outro\n"
+    )
+    assert update_document(doc, [art]) == ["toy"]
+    text = doc.read_text()
+    assert "old table" not in text and "hand-written intro" in text and "hand-written outro" in text
+    assert "| fr_leg_0.3 | 0.50, 0.00, 0.00 | 0.93" in text
+    assert update_document(doc, [art]) == ["toy"] and doc.read_text() == text  # idempotent
+    other = tmp_path / "other"
+    other.mkdir()
+    with pytest.raises(
+        ValueError, match=r"no '<!-- BEGIN GENERATED: name -->' section for artifacts \['other'\]"
+    ):
+        update_document(doc, [art, other])
+    with pytest.raises(ValueError, match=r"generated sections \['toy'\] with no artifact"):
+        update_document(doc, [])
