@@ -200,10 +200,10 @@ def make_adapter(cfg: AdapterConfig | None = None, structure: torch.Tensor | Non
     )
 
 
-def adapter_state(adapter: TensorDictModule) -> dict:
+def adapter_state(adapter: TensorDictModule | Adapter) -> dict:
     """What an adapter checkpoint must hold to rebuild it: config and weights (plain values
     and tensors only, so ``torch.load(weights_only=True)`` reads it)."""
-    net = adapter.module
+    net = adapter if isinstance(adapter, Adapter) else adapter.module
     return {"adapter_config": dataclasses.asdict(net.cfg), "adapter": net.state_dict()}
 
 

@@ -1,0 +1,48 @@
+# Supervised training of an embodiment adapter on a collected dataset (recipes/collect.py).
+#   python recipes/adapter_sl.py dataset=datasets/embodiment                   # explicit LSTM
+#   python recipes/adapter_sl.py dataset=... adapter.representation=latent
+#   python recipes/adapter_sl.py dataset=... adapter.encoder=transformer adapter.window=50
+#   python recipes/adapter_sl.py adapter_sl=smoke dataset=...                   # seconds
+#   python recipes/adapter_sl.py adapter_sl=paper dataset=...                   # F = 128
+#   python recipes/adapter_sl.py resume=runs/adapter_sl/<run>                   # continue a run
+defaults:
+  - _self_
+  - adapter_sl: null        # smoke | paper
+
+seed: 0
+run_name: adapter_sl
+dataset: datasets/embodiment
+policy: null                # base policy checkpoint: if given, must be the dataset's (sha256)
+resume: null                # run directory to continue (its latest.pt)
+threads: null               # torch threads (default: all cores)
+
+adapter:                    # embodyrl.modules.adapters.AdapterConfig (CPU-sized defaults)
+  representation: explicit  # explicit | latent
+  encoder: lstm             # lstm | gru | mlp | transformer
+  window: 20                # T steps (0.4 s at 50 Hz)
+  embed_dim: 64             # F (the paper: 128, preset adapter_sl=paper)
+  joint_layers: 2
+  heads: 4
+  head_hidden: 64
+
+train:
+  batch_size: 256
+  lr: 1.0e-3
+  weight_decay: 0.0
+  max_grad_norm: 1.0
+  max_steps: 20000
+  max_minutes: null         # stop (and checkpoint) after this much wall-clock
+  eval_every: 250           # steps between validations (and checkpoints)
+  val_windows: 8192         # validation windows, evenly spaced over the split (null: all)
+  patience: 10              # stop after this many validations without a new best
+  stats_windows: 16384      # training windows the target normalisers are computed from
+
+logging:
+  project: embodyrl
+  wandb_mode: offline       # offline | online | disabled
+
+hydra:
+  run:
+    dir: runs/${run_name}/${now:%Y-%m-%d_%H-%M-%S}
+  job:
+    chdir: false

@@ -1,0 +1,80 @@
+"""The adapter's targets in a dataset batch, the supervised loss and the per-group errors.
+
+Explicit representation: per joint ``joint_params`` [B, J, 4] (``ADAPTABLE_COLUMNS`` order:
+nominal, torque limit, range min, range max; description units) and ``body_description``
+[B, 1] (trunk-mass offset / MASS_SCALE). Latent representation: ``joint_latent`` [B, J, L]
+(the frozen E_lat of the true description) and the same body description. The loss is the
+MSE of the adapter's normalised output against the normalised targets (joint and body terms
+weighted equally); errors are reported per target group as RMSE, normalised (what the loss
+sees, comparable to the paper's Table I) and in description units.
+"""
+
+from __future__ import annotations
+
+import torch
+from tensordict import TensorDictBase
+
+from embodyrl.envs.description import ADAPTABLE_COLUMNS
+from embodyrl.modules.adapters import Adapter
+
+BODY_GROUP = "trunk_mass"
+
+
+def joint_target_key(representation: str) -> str:
+    return "joint_params" if representation == "explicit" else "joint_latent"
+
+
+def targets(batch: TensorDictBase, representation: str) -> tuple[torch.Tensor, torch.Tensor]:
+    """(per-joint target [B, J, P], body target [B, 1]) of a dataset batch."""
+    return batch.get(joint_target_key(representation)), batch.get("body_description")
+
+
+def groups(representation: str) -> dict[str, slice]:
+    """Target group name -> slice of the per-joint channels (the body is ``BODY_GROUP``)."""
+    if representation == "explicit":
+        return {name: slice(i, i + 1) for i, name in enumerate(ADAPTABLE_COLUMNS)}
+    return {"joint_latent": slice(None)}
+
+
+def normalised_loss(adapter: Adapter, batch: TensorDictBase) -> torch.Tensor:
+    """MSE on normalised targets: mean over joint channels + mean over the body channel."""
+    joint, body = targets(batch, adapter.cfg.representation)
+    pred_joint, pred_body = adapter.normalised(batch.get("history"), batch.get("history_mask"))
+    joint_n = (joint - adapter.joint_mean) / adapter.joint_std
+    body_n = (body - adapter.body_mean) / adapter.body_std
+    return (pred_joint - joint_n).pow(2).mean() + (pred_body - body_n).pow(2).mean()
+
+
+class GroupErrors:
+    """Accumulates squared errors per target group over batches; ``rmse()`` reads them out."""
+
+    def __init__(self, adapter: Adapter) -> None:
+        self.adapter = adapter
+        self.groups = groups(adapter.cfg.representation)
+        self.sums: dict[str, torch.Tensor] = {}
+        self.counts: dict[str, int] = {}
+
+    def _add(self, name: str, err: torch.Tensor) -> None:
+        self.sums[name] = self.sums.get(name, 0.0) + err.pow(2).sum()
+        self.counts[name] = self.counts.get(name, 0) + err.numel()
+
+    @torch.no_grad()
+    def add(self, batch: TensorDictBase) -> None:
+        a = self.adapter
+        joint, body = targets(batch, a.cfg.representation)
+        pred_joint, pred_body = a.normalised(batch.get("history"), batch.get("history_mask"))
+        err_joint_n = pred_joint - (joint - a.joint_mean) / a.joint_std
+        err_body_n = pred_body - (body - a.body_mean) / a.body_std
+        for name, cols in self.groups.items():
+            self._add(f"{name}_norm", err_joint_n[..., cols])
+            self._add(name, (err_joint_n * a.joint_std)[..., cols])
+        self._add(f"{BODY_GROUP}_norm", err_body_n)
+        self._add(BODY_GROUP, err_body_n * a.body_std)
+
+    def rmse(self) -> dict[str, float]:
+        """``{group: RMSE in description units, group_norm: normalised RMSE, all_norm}``."""
+        out = {k: float((self.sums[k] / self.counts[k]).sqrt()) for k in self.sums}
+        norm = [k for k in self.sums if k.endswith("_norm")]
+        total = sum(float(self.sums[k]) for k in norm) / sum(self.counts[k] for k in norm)
+        out["all_norm"] = total**0.5
+        return out

@@ -1,0 +1,89 @@
+"""A stopped collection keeps every finished trajectory and a rerun continues it: Ctrl-C
+(KeyboardInterrupt) and a hard kill; reruns with other settings are refused."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+import torch
+
+from embodyrl.data import Collection, EmbodimentDataset
+from embodyrl.data.dataset import PROGRESS
+from tests.data.conftest import ROOT, tiny_config
+
+TINY_ENV = {"episode_length": 10}
+
+
+def _finished(root):
+    path = root / PROGRESS
+    return json.loads(path.read_text())["finished"] if path.is_file() else []
+
+
+def _assert_same_rows(a, b):
+    for split in ("train", "val"):
+        x, y = EmbodimentDataset(a, split).data, EmbodimentDataset(b, split).data
+        for key in x.keys():  # noqa: SIM118 (a TensorDict iterates its keys only this way)
+            assert torch.equal(x[key].clone(), y[key].clone()), (split, key)
+
+
+def test_ctrl_c_keeps_finished_chunks_and_a_rerun_completes_identically(
+    tmp_path, tiny_dataset, monkeypatch
+):
+    root = tmp_path / "stopped"
+    real, calls = Collection.collect_chunk, []
+
+    def interrupted(self, trajs):
+        calls.append(list(trajs))
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        return real(self, trajs)
+
+    monkeypatch.setattr(Collection, "collect_chunk", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        Collection(tiny_config(root, env=TINY_ENV)).run()
+    assert _finished(root) == [0, 1, 2, 3, 4]
+    monkeypatch.setattr(Collection, "collect_chunk", real)
+    card = Collection(tiny_config(root, env=TINY_ENV)).run()
+    assert _finished(root) == list(range(10)) and card["counts"]["trajectories_finished"] == 10
+    _assert_same_rows(root, tiny_dataset)  # same data as the uninterrupted collection
+
+
+def test_killed_collection_resumes_without_losing_or_duplicating(tmp_path):
+    root = tmp_path / "killed"
+    script = (
+        "from tests.data.conftest import tiny_config\n"
+        "from embodyrl.data import Collection\n"
+        f"Collection(tiny_config({str(root)!r}, num_envs=1, env={TINY_ENV!r})).run()\n"
+    )
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONPATH": str(ROOT)}
+    proc = subprocess.Popen([sys.executable, "-c", script], cwd=ROOT, env=env,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)  # fmt: skip
+    deadline = time.time() + 120
+    while len(_finished(root)) < 2 and proc.poll() is None and time.time() < deadline:
+        time.sleep(0.02)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    before = _finished(root)
+    assert 2 <= len(before) < 10, before
+    kept = EmbodimentDataset(root, "train")
+    kept_rows = {k: kept.data["features"][i * 24 : (i + 1) * 24].clone()
+                 for i, k in enumerate(kept.card["split"]["train"]) if k in before}  # fmt: skip
+    Collection(tiny_config(root, num_envs=1, env=TINY_ENV)).run()
+    assert _finished(root) == list(range(10))
+    train = EmbodimentDataset(root, "train")
+    for i, k in enumerate(train.card["split"]["train"]):
+        rows = train.data[i * 24 : (i + 1) * 24]
+        assert torch.all(rows["traj"] == k)
+        if k in kept_rows:  # finished before the kill: not rewritten
+            assert torch.equal(rows["features"].clone(), kept_rows[k])
+
+
+def test_rerun_with_other_settings_is_refused(tiny_dataset):
+    with pytest.raises(ValueError, match=r"different \['steps'\]"):
+        Collection(tiny_config(tiny_dataset, steps=30, env=TINY_ENV))
+    with pytest.raises(ValueError, match="needs adapter="):
+        tiny_config(tiny_dataset, policy_kind="adaptive")

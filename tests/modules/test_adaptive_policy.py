@@ -1,0 +1,140 @@
+"""The adaptive policy: no leak of the true description, collector + ClipPPOLoss, frozen base,
+composition equal to the oracle when the estimate is the truth, the checkpoint loader."""
+
+from pathlib import Path
+
+import pytest
+import torch
+from torchrl.collectors import Collector
+from torchrl.envs.utils import ExplorationType, set_exploration_type
+from torchrl.objectives import ClipPPOLoss
+
+from embodyrl.adaptation import HistoryWindow
+from embodyrl.checkpoint import save_checkpoint
+from embodyrl.envs.description import ADAPTABLE_COLUMNS
+from embodyrl.modules import URMAConfig, make_urma_actor, make_urma_critic, split_actor
+from embodyrl.modules.adapters import AdapterConfig, adapter_state, make_adapter
+from embodyrl.modules.adaptive_policy import (
+    canonical_joint_description,
+    file_sha256,
+    load_adaptive_policy,
+    make_adaptive_policy,
+)
+from embodyrl.tasks.factory import make_env
+
+ROOT = Path(__file__).resolve().parents[2]
+POLICY = ROOT / "artifacts/ppo_urma_embodiment/policy.pt"
+URMA = URMAConfig(latent_dim=8, mask_dim=8, core_sizes=(32, 32), decoder_hidden=16,
+                  critic_sizes=(32, 32))  # fmt: skip
+SMALL = {"window": 4, "embed_dim": 16, "joint_layers": 1, "heads": 2, "head_hidden": 16}
+COLS = list(ADAPTABLE_COLUMNS.values())
+
+
+def _env(num_envs=3, randomized=True):
+    rand = {"terms": {"push": False}} if randomized else None
+    env = make_env(num_envs, 1, {"episode_length": 6}, rand, nthread=1)
+    env.append_transform(HistoryWindow(SMALL["window"]))
+    return env
+
+
+def _adaptive(representation):
+    torch.manual_seed(0)
+    policy = make_urma_actor(URMA)
+    adapter = make_adapter(AdapterConfig(representation, latent_dim=URMA.latent_dim, **SMALL))
+    return policy, adapter, make_adaptive_policy(policy, adapter)
+
+
+def _garbage(td):
+    out = td.clone()
+    for key in list(out["embodiment"].keys(include_nested=True, leaves_only=True)):
+        value = out["embodiment", key]
+        out["embodiment", key] = (
+            torch.full_like(value, 1e6) if value.is_floating_point() else value + 7
+        )
+    return out
+
+
+@pytest.mark.parametrize("representation", ["explicit", "latent"])
+def test_garbage_embodiment_leaves_actions_bit_identical(representation):
+    _, _, actor = _adaptive(representation)
+    td = _env().rollout(5, break_when_any_done=False)[:, -1]  # a window with history
+    with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
+        clean, dirty = actor(td.clone()), actor(_garbage(td))
+    assert not torch.equal(
+        td["embodiment", "joint_description"], _garbage(td)["embodiment", "joint_description"]
+    )
+    for key in ("loc", "scale", "action", ("estimate", "body_description")):
+        assert torch.equal(clean[key], dirty[key]), key
+
+
+@pytest.mark.parametrize("representation", ["explicit", "latent"])
+def test_runs_in_a_collector_and_through_clip_ppo_with_the_base_frozen(representation):
+    policy, adapter, actor = _adaptive(representation)
+    collector = Collector(_env(), actor, frames_per_batch=3 * 4, total_frames=3 * 4)
+    batch = next(iter(collector))
+    collector.shutdown()
+    assert ("estimate", "body_description") in batch.keys(include_nested=True)
+    batch["advantage"] = torch.randn(*batch.shape, 1)
+    batch["value_target"] = torch.randn(*batch.shape, 1)
+    loss_module = ClipPPOLoss(actor, make_urma_critic(URMA))
+    frozen = [p for p in actor.parameters() if not p.requires_grad]
+    assert frozen, "the base policy's parameters are frozen"
+    before = [p.detach().clone() for p in frozen]
+    adapter_before = [p.detach().clone() for p in adapter.parameters()]
+    optimizer = torch.optim.SGD([p for p in loss_module.parameters() if p.requires_grad], lr=0.1)
+    losses = loss_module(batch)
+    (losses["loss_objective"] + losses["loss_critic"]).backward()
+    optimizer.step()
+    assert all(p.grad is None for p in frozen)
+    assert all(torch.equal(a, b) for a, b in zip(before, frozen, strict=True))
+    assert any(
+        not torch.equal(a, p) for a, p in zip(adapter_before, adapter.parameters(), strict=True)
+    )
+    # the caller's own policy is left trainable
+    assert all(p.requires_grad for p in policy.parameters())
+
+
+@pytest.mark.parametrize("representation", ["explicit", "latent"])
+def test_an_estimate_equal_to_the_truth_acts_like_the_oracle(representation):
+    """On the nominal Go2, an adapter that outputs the canonical parameters exactly (zeroed
+    heads, means set to the truth) makes the adaptive policy act as the oracle policy."""
+    policy, adapter, actor = _adaptive(representation)
+    net = adapter.module
+    for head in (net.joint_head, net.global_head):
+        torch.nn.init.zeros_(head[-1].weight)
+        torch.nn.init.zeros_(head[-1].bias)
+    canonical = canonical_joint_description()
+    encoder, _ = split_actor(policy)
+    with torch.no_grad():
+        truth = canonical[:, COLS] if representation == "explicit" else encoder.module(canonical)
+        net.joint_mean.copy_(truth)
+        net.body_mean.zero_()
+    td = _env(randomized=False).rollout(3)[:, -1]
+    with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
+        oracle, adaptive = policy(td.clone()), actor(td.clone())
+    torch.testing.assert_close(adaptive["loc"], oracle["loc"], rtol=0, atol=1e-6)
+    torch.testing.assert_close(adaptive["scale"], oracle["scale"], rtol=0, atol=1e-6)
+    if representation == "explicit":
+        desc = adaptive["estimate", "joint_description"]
+        torch.testing.assert_close(desc, canonical.expand_as(desc))
+
+
+def test_loader_checks_the_latent_adapters_base_policy(tmp_path):
+    adapter = make_adapter(AdapterConfig("latent", latent_dim=32, **SMALL))
+    good = {**adapter_state(adapter), "base_policy": {"sha256": file_sha256(POLICY)}}
+    save_checkpoint(tmp_path / "good.pt", good)
+    actor, states = load_adaptive_policy(POLICY, tmp_path / "good.pt")
+    assert states["adapter"]["base_policy"]["sha256"] == file_sha256(POLICY)
+    adapter_params = {id(p) for p in actor.module[0].module[0].parameters()}
+    base = [p for p in actor.parameters() if id(p) not in adapter_params]
+    assert base and not any(p.requires_grad for p in base)
+    assert all(p.requires_grad for p in actor.module[0].module[0].parameters())
+    save_checkpoint(tmp_path / "other.pt", {**good, "base_policy": {"sha256": "0" * 64}})
+    with pytest.raises(ValueError, match="trained on the latents of base policy sha256 0000"):
+        load_adaptive_policy(POLICY, tmp_path / "other.pt")
+    wrong = make_adapter(AdapterConfig("latent", latent_dim=5, **SMALL))
+    save_checkpoint(tmp_path / "wrong.pt", adapter_state(wrong))
+    with pytest.raises(
+        ValueError, match="5-dim latents but the policy's decoder takes latent_dim=32"
+    ):
+        load_adaptive_policy(POLICY, tmp_path / "wrong.pt")
