@@ -157,59 +157,33 @@ class PPOTrainer:
             self.collector.shutdown()
             self.logger.close()
             return {}
-        c, counters = self.cfg, self.counters
+        counters = self.counters
         wall0, start = counters["wall_clock_s"], time.perf_counter()
         previous_sigterm = signal.signal(signal.SIGTERM, _raise_keyboard_interrupt)
-        bar = tqdm(total=c.total_frames, initial=counters["frames"], unit="frame")
+        bar = tqdm(total=self.cfg.total_frames, initial=counters["frames"], unit="frame")
         metrics: dict[str, float] = {}
         unlogged = None  # an iteration counted but not yet logged (interrupted during eval)
-        blowups_before = self.env.base_env.blowup_count
+        self._blowups_seen = self.env.base_env.blowup_count
         save_on_exit = True
         try:
             t0 = time.perf_counter()
-            for data in self.collector:
-                # collect
-                collect_s = time.perf_counter() - t0
-                # learn
-                t1 = time.perf_counter()
-                metrics = unlogged = self._learn(data)
+            for data in self.collector:  # collect
+                collect_s, t1 = time.perf_counter() - t0, time.perf_counter()
+                metrics = unlogged = self._learn(data)  # learn
                 learn_s = time.perf_counter() - t1
                 counters["iteration"] += 1
                 counters["frames"] += data.numel()
                 counters["wall_clock_s"] = wall0 + time.perf_counter() - start
-                self.schedule.after_iteration(counters["frames"] / c.total_frames)
+                self.schedule.after_iteration(counters["frames"] / self.cfg.total_frames)
                 it = counters["iteration"]
-                # log
-                blowups = self.env.base_env.blowup_count
-                metrics.update(
-                    batch_metrics(data, self.env.base_env),
-                    **{
-                        "train/blowup_rate": self.blowups.update(
-                            blowups - blowups_before, data.numel(), it
-                        ),
-                        "perf/collect_fps": data.numel() / collect_s,
-                        "perf/learn_fps": data.numel() / learn_s,
-                        "perf/fps": data.numel() / (collect_s + learn_s),
-                    },
-                )
-                blowups_before = blowups
-                # evaluate
-                if self.evaluator is not None:
-                    eval_metrics, videos = self.evaluator(self.actor, it)
-                    metrics.update(eval_metrics)
-                    for name, (frames, fps) in videos.items():
-                        self.logger.log_video(frames, it, fps=fps, key=name)
+                metrics.update(self._batch_stats(data, collect_s, learn_s, it))  # log
+                metrics.update(self._evaluate(it))  # evaluate
                 self._log(metrics)
                 unlogged = None
-                self.blowups.check()  # raises (then checkpoints below) when it persisted
+                self.blowups.check()  # raises (and checkpoints below) when it persisted
                 bar.update(data.numel())
-                bar.set_postfix(
-                    it=it,
-                    ret=f"{metrics.get('train/episode_return', np.nan):.2f}",
-                    fps=f"{metrics['perf/fps']:.0f}",
-                )
-                # save
-                if it % c.checkpoint.every == 0:
+                bar.set_postfix(it=it, ret=f"{metrics.get('train/episode_return', np.nan):.2f}")
+                if it % self.cfg.checkpoint.every == 0:  # save
                     self.save()
                 if self.finished():
                     break
@@ -230,6 +204,27 @@ class PPOTrainer:
             finally:
                 self.collector.shutdown()
                 self.logger.close()
+        return metrics
+
+    def _batch_stats(self, data, collect_s: float, learn_s: float, it: int) -> dict[str, float]:
+        """The batch's training statistics, its blow-up rate and the loop's throughput."""
+        go2, frames = self.env.base_env, data.numel()
+        new_blowups, self._blowups_seen = go2.blowup_count - self._blowups_seen, go2.blowup_count
+        return {
+            **batch_metrics(data, go2),
+            "train/blowup_rate": self.blowups.update(new_blowups, frames, it),
+            "perf/collect_fps": frames / collect_s,
+            "perf/learn_fps": frames / learn_s,
+            "perf/fps": frames / (collect_s + learn_s),
+        }
+
+    def _evaluate(self, it: int) -> dict[str, float]:
+        """The evaluator's metrics for iteration ``it`` (its videos go to the logger)."""
+        if self.evaluator is None:
+            return {}
+        metrics, videos = self.evaluator(self.actor, it)
+        for name, (frames, fps) in videos.items():
+            self.logger.log_video(frames, it, fps=fps, key=name)
         return metrics
 
     def _log(self, metrics: dict[str, float]) -> None:
