@@ -23,12 +23,18 @@ from embodyrl.envs.body import FIELDS, MAX_PUSH, MAX_START_TILT, Embodiment, che
 from embodyrl.envs.checks import check_count, check_tensor_range, env_ids
 from embodyrl.envs.commands import CommandSampler
 from embodyrl.envs.config import Go2EnvConfig
-from embodyrl.envs.description import BODY_DESC_DIM, JOINT_DESC_DIM, describe, joint_structure
+from embodyrl.envs.description import describe, joint_structure
 from embodyrl.envs.kinematics import from_roll_pitch_yaw, rotate_inverse
 from embodyrl.envs.noise import SensorNoise
 from embodyrl.envs.physics import physics_state
 from embodyrl.envs.resume import EnvStateMixin
-from embodyrl.envs.rewards import StepState, check_reward_config, compute_rewards, unweighted_terms
+from embodyrl.envs.rewards import (
+    StepState,
+    active,
+    check_reward_config,
+    compute_rewards,
+    unweighted_terms,
+)
 from embodyrl.robots.go2 import build_model
 from embodyrl.robots.go2 import constants as go2
 from embodyrl.sim import MujocoCpuBackend, SimBackend
@@ -114,28 +120,7 @@ class Go2Env(EnvStateMixin, EnvBase):
     # ------------------------------------------------------------------ specs
     def _make_specs(self) -> None:
         n, j, f = self.num_envs, self.num_joints, len(go2.LEG_NAMES)
-        vec = lambda *shape: Unbounded(shape=(n, *shape), dtype=torch.float32)  # noqa: E731
-        terms = {k: vec(1) for k, v in self.cfg.rewards.scales.items() if v != 0.0}
-        self.observation_spec = Composite(
-            {
-                keys.EMBODIMENT: Composite(
-                    {
-                        keys.JOINT_DESCRIPTION[1]: vec(j, JOINT_DESC_DIM),
-                        keys.BODY_DESCRIPTION[1]: vec(BODY_DESC_DIM),
-                    },
-                    shape=(n,),
-                ),
-                keys.JOINT_STATE: vec(j, obs.JOINT_STATE_DIM),
-                keys.BODY_STATE: vec(obs.BODY_STATE_DIM),
-                keys.PRIVILEGED: vec(obs.PRIVILEGED_DIM),
-                keys.COMMAND: vec(3),
-                keys.FOOT_CONTACT: Categorical(2, shape=(n, f), dtype=torch.bool),
-                keys.STEP_COUNT: Unbounded(shape=(n, 1), dtype=torch.long),
-                keys.BLOWUP: Categorical(2, shape=(n, 1), dtype=torch.bool),
-                keys.REWARD_TERMS: Composite(terms, shape=(n,)),
-            },
-            shape=(n,),
-        )
+        self.observation_spec = obs.observation_spec(n, j, f, active(self.cfg.rewards))
         clip = self.cfg.action_clip
         self.action_spec = Bounded(-clip, clip, shape=(n, j), dtype=torch.float32)
         self.reward_spec = Unbounded(shape=(n, 1), dtype=torch.float32)

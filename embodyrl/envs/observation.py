@@ -5,9 +5,14 @@ physical quantities come from ``Go2Env.physics_state()``.
 
 from __future__ import annotations
 
-import torch
+from collections.abc import Iterable
 
+import torch
+from torchrl.data import Categorical, Composite, Unbounded
+
+from embodyrl import keys
 from embodyrl.envs.config import ObservationScales
+from embodyrl.envs.description import BODY_DESC_DIM, JOINT_DESC_DIM
 
 #: Per-joint state width: (q - q_nominal) x joint_pos, qdot x joint_vel, previous action.
 JOINT_STATE_DIM = 3
@@ -54,4 +59,29 @@ def privileged(
             foot_contact.to(torch.float32),
         ],
         dim=-1,
+    )
+
+
+def observation_spec(n: int, j: int, f: int, reward_terms: Iterable[str]) -> Composite:
+    """The env's observation spec for ``n`` envs, ``j`` joints, ``f`` feet (docs/interfaces.md)."""
+    vec = lambda *shape: Unbounded(shape=(n, *shape), dtype=torch.float32)  # noqa: E731
+    return Composite(
+        {
+            keys.EMBODIMENT: Composite(
+                {
+                    keys.JOINT_DESCRIPTION[1]: vec(j, JOINT_DESC_DIM),
+                    keys.BODY_DESCRIPTION[1]: vec(BODY_DESC_DIM),
+                },
+                shape=(n,),
+            ),
+            keys.JOINT_STATE: vec(j, JOINT_STATE_DIM),
+            keys.BODY_STATE: vec(BODY_STATE_DIM),
+            keys.PRIVILEGED: vec(PRIVILEGED_DIM),
+            keys.COMMAND: vec(3),
+            keys.FOOT_CONTACT: Categorical(2, shape=(n, f), dtype=torch.bool),
+            keys.STEP_COUNT: Unbounded(shape=(n, 1), dtype=torch.long),
+            keys.BLOWUP: Categorical(2, shape=(n, 1), dtype=torch.bool),
+            keys.REWARD_TERMS: Composite({k: vec(1) for k in reward_terms}, shape=(n,)),
+        },
+        shape=(n,),
     )
