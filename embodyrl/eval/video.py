@@ -21,6 +21,7 @@ from tensordict.nn import TensorDictModuleBase
 from torchrl.envs import EnvBase
 
 from embodyrl.eval.rollout import PROBE, base_go2, run_trials
+from embodyrl.io import atomic_write
 from embodyrl.keys import NEXT
 
 
@@ -97,10 +98,13 @@ def save_gif(frames: np.ndarray, path: str | os.PathLike, fps: int) -> Path:
     if frames.ndim != 4 or frames.shape[-1] != 3 or frames.dtype != np.uint8 or not len(frames):
         raise ValueError(f"frames must be uint8 [T, H, W, 3], got {frames.dtype} {frames.shape}")
     images = [Image.fromarray(f) for f in frames]
-    path = Path(path)
     duration = max(1, round(1000 / max(fps, 1)))
-    images[0].save(path, save_all=True, append_images=images[1:], duration=duration, loop=0)
-    return path
+    return atomic_write(
+        path,
+        lambda f: images[0].save(
+            f, format="GIF", save_all=True, append_images=images[1:], duration=duration, loop=0
+        ),
+    )
 
 
 __all__ = ["playback_fps", "record_episode", "save_gif"]

@@ -17,6 +17,7 @@ from typing import Any
 import yaml
 
 from embodyrl.eval.plots import plot_learning_curves
+from embodyrl.io import atomic_write
 from embodyrl.provenance import git_commit, lineage
 from embodyrl.reports.tables import (
     comparison_table,
@@ -127,9 +128,7 @@ def render_card(out_dir: str | Path, state: Mapping[str, Any] | None = None) -> 
         lines += [f"{Path(v).stem}: ![{Path(v).stem}]({v})" + "\n" for v in videos]
     config = yaml.safe_dump(state["config"], sort_keys=False)
     lines += ["## Config", "", "```yaml", config, "```"]
-    card = out / "MODEL_CARD.md"
-    card.write_text("\n".join(lines))
-    return card
+    return atomic_write(out / "MODEL_CARD.md", "\n".join(lines))
 
 
 def write_evaluation(
@@ -158,9 +157,7 @@ def write_evaluation(
         "criteria": verdicts,
         "videos": names,
     }
-    path = out / filename
-    path.write_text(json.dumps(evaluation, indent=2))
-    return path
+    return atomic_write(out / filename, json.dumps(evaluation, indent=2))
 
 
 def export_run(

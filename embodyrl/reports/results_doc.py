@@ -12,6 +12,7 @@ import re
 from collections.abc import Iterable
 from pathlib import Path
 
+from embodyrl.io import atomic_write
 from embodyrl.reports.model_card import evaluation_lines, render_card
 
 _SECTION = re.compile(
@@ -47,7 +48,7 @@ def update_document(doc: str | Path, artifacts: Iterable[str | Path]) -> list[st
     new = _SECTION.sub(
         lambda m: m.group(1) + artifact_section(by_name[m.group("name")]) + m.group(3), text
     )
-    doc.write_text(new)
+    atomic_write(doc, new)
     return found
 
 
