@@ -40,6 +40,7 @@ def test_leading_dims_and_row_dims():
 
 def test_per_unique_row_matches_direct_call_and_gradients():
     x, index = repeated()
+    torch.manual_seed(0)
     layer = torch.nn.Linear(3, 2)
     x1 = x.clone().requires_grad_(True)
     x2 = x.clone().requires_grad_(True)
@@ -55,7 +56,10 @@ def test_per_unique_row_matches_direct_call_and_gradients():
     groups = torch.unique(index)
     for g in groups:
         members = index == g
-        torch.testing.assert_close(x1.grad[members].sum(0), x2.grad[members].sum(0))
+        expected = x2.grad[members].sum(0)
+        # sums of the same terms in another order: equal up to float32 rounding of their size
+        tol = 1e-6 * x2.grad[members].abs().sum().item()
+        torch.testing.assert_close(x1.grad[members].sum(0), expected, rtol=0, atol=tol)
 
 
 def test_key_collision_keeps_every_row(monkeypatch):
