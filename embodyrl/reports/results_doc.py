@@ -29,27 +29,26 @@ def artifact_section(artifact: str | Path) -> str:
 
 def update_document(doc: str | Path, artifacts: Iterable[str | Path]) -> list[str]:
     """Replace each ``GENERATED: <name>`` section of ``doc`` with the section of the artifact
-    folder called ``<name>``. Returns the names replaced; a marker without an artifact (or an
-    artifact without a marker) is a ``ValueError`` naming it."""
+    folder called ``<name>`` (sections of artifacts not given are left as they are). Returns
+    the names replaced; an artifact without a section is a ``ValueError`` naming it."""
     doc = Path(doc)
     text = doc.read_text()
     by_name = {Path(a).name: Path(a) for a in artifacts}
     found = [m.group("name") for m in _SECTION.finditer(text)]
-    missing = sorted(set(found) - set(by_name))
-    if missing:
-        raise ValueError(
-            f"{doc} has generated sections {missing} with no artifact among {sorted(by_name)}"
-        )
     unmarked = sorted(set(by_name) - set(found))
     if unmarked:
         raise ValueError(
             f"{doc} has no '<!-- BEGIN GENERATED: name -->' section for artifacts {unmarked}"
         )
-    new = _SECTION.sub(
-        lambda m: m.group(1) + artifact_section(by_name[m.group("name")]) + m.group(3), text
-    )
-    atomic_write(doc, new)
-    return found
+
+    def replace(m: re.Match) -> str:
+        name = m.group("name")
+        if name not in by_name:
+            return m.group(0)
+        return m.group(1) + artifact_section(by_name[name]) + m.group(3)
+
+    atomic_write(doc, _SECTION.sub(replace, text))
+    return [name for name in found if name in by_name]
 
 
 def render_all(artifacts: Iterable[str | Path], doc: str | Path | None = None) -> list[Path]:

@@ -41,8 +41,8 @@ def survival_cell(s: Mapping[str, Any]) -> str:
 
 
 def _distance_cell(s: Mapping[str, Any]) -> str:
-    if "distance_m" not in s:
-        return "-"
+    if "distance_m" not in s or not s["commanded_distance_m"]:
+        return "-"  # not measured, or a turn on the spot
     return f"{s['distance_m']:.2f} / {s['commanded_distance_m']:.1f}"
 
 

@@ -112,5 +112,4 @@ def test_only_the_marked_sections_of_a_document_are_regenerated(tmp_path):
         ValueError, match=r"no '<!-- BEGIN GENERATED: name -->' section for artifacts \['other'\]"
     ):
         update_document(doc, [art, other])
-    with pytest.raises(ValueError, match=r"generated sections \['toy'\] with no artifact"):
-        update_document(doc, [])
+    assert update_document(doc, []) == [] and doc.read_text() == text  # others left alone
