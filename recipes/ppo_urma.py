@@ -22,6 +22,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from embodyrl.checkpoint import load_checkpoint
 from embodyrl.config_utils import to_plain
+from embodyrl.eval.periodic import PeriodicEvaluator
 from embodyrl.training.ppo import PPOTrainer
 from embodyrl.training.resume import config_for_resume, run_dir_for_resume
 
@@ -46,7 +47,9 @@ def main(cfg: DictConfig) -> None:
         run_dir = run_dir_for_resume(cfg["resume"])
     else:
         run_dir = Path(HydraConfig.get().runtime.output_dir)
-    trainer = PPOTrainer(cfg, run_dir)  # the periodic evaluator is wired once eval/ has it
+    # Built before the trainer: a bad eval config fails before the first env step.
+    evaluator = PeriodicEvaluator(cfg["eval"], cfg["env"], cfg["seed"])
+    trainer = PPOTrainer(cfg, run_dir, evaluator)
     metrics = trainer.train()
     print(f"run dir: {run_dir}")
     for key in sorted(k for k in metrics if k.startswith(("eval/", "train/"))):

@@ -71,6 +71,21 @@ def test_recipe_script_smoke(tmp_path):
     assert not (run_dir / "wandb").exists()
 
 
+@pytest.mark.parametrize(
+    "override, message",
+    [
+        ("eval.conditions=[nope]", "nope"),
+        ("eval.num_envs=0", "eval.num_envs=0"),
+        ("ppo.gamma=2", "ppo.gamma=2"),
+    ],
+)
+def test_bad_settings_fail_before_anything_is_built(tmp_path, override, message):
+    run_dir = tmp_path / "run"
+    proc = recipe(*QUICK, override, f"hydra.run.dir={run_dir}", cwd=tmp_path)
+    assert proc.returncode != 0 and message in proc.stderr, proc.stderr[-3000:]
+    assert not (run_dir / "checkpoints").exists() and not (run_dir / "metrics.csv").exists()
+
+
 def test_resume_alone_takes_the_runs_config_and_stays_in_its_folder(tmp_path):
     run_dir = tmp_path / "run"
     check(recipe(*QUICK, "total_frames=128", f"hydra.run.dir={run_dir}", cwd=tmp_path))

@@ -12,9 +12,10 @@ import torch
 from hydra import compose, initialize_config_dir
 
 from embodyrl.checkpoint import load_checkpoint
+from embodyrl.eval.periodic import PeriodicEvaluator
 from embodyrl.training import ppo as ppo_mod
 from embodyrl.training.ppo import LOSS_KEYS, PPOTrainer
-from tests.training.trainer_evaluators import RecordingEvaluator, periodic_evaluator
+from tests.training.trainer_evaluators import RecordingEvaluator
 
 REPO = Path(__file__).resolve().parents[2]
 SMOKE_ITERATIONS = 3  # smoke preset: total_frames 192 = 3 x (8 envs x 8 steps)
@@ -66,7 +67,7 @@ def test_smoke_run_writes_checkpoints_csv_and_offline_wandb(tmp_path):
     cfg = make_cfg("preset=smoke", "logging.wandb_mode=offline", "threads=1")
     assert cfg.eval.every == 2 and cfg.checkpoint.keep_last == 2
     previous_sigterm = signal.getsignal(signal.SIGTERM)
-    trainer = PPOTrainer(cfg, tmp_path, periodic_evaluator(cfg.eval, cfg.env, cfg.seed))
+    trainer = PPOTrainer(cfg, tmp_path, PeriodicEvaluator(cfg.eval, cfg.env, cfg.seed))
     metrics = trainer.train()
     assert signal.getsignal(signal.SIGTERM) is previous_sigterm
 
