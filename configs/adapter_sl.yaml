@@ -1,5 +1,5 @@
 # Supervised training of an embodiment adapter on a collected dataset (recipes/collect.py).
-#   python recipes/adapter_sl.py dataset=datasets/embodiment                   # explicit LSTM
+#   python recipes/adapter_sl.py dataset=runs/datasets/embodiment                   # explicit LSTM
 #   python recipes/adapter_sl.py dataset=... adapter.representation=latent
 #   python recipes/adapter_sl.py dataset=... adapter.encoder=transformer adapter.window=50
 #   python recipes/adapter_sl.py adapter_sl=smoke dataset=...                   # seconds
@@ -11,7 +11,7 @@ defaults:
 
 seed: 0
 run_name: adapter_sl
-dataset: datasets/embodiment
+dataset: runs/datasets/embodiment
 policy: null                # base policy checkpoint: if given, must be the dataset's (sha256)
 resume: null                # run directory to continue (its latest.pt)
 threads: null               # torch threads (default: all cores)
@@ -20,13 +20,13 @@ adapter:                    # embodyrl.modules.adapters.AdapterConfig (CPU-sized
   representation: explicit  # explicit | latent
   encoder: lstm             # lstm | gru | mlp | transformer
   window: 20                # T steps (0.4 s at 50 Hz)
-  embed_dim: 64             # F (the paper: 128, preset adapter_sl=paper)
+  embed_dim: 32             # F (the paper: 128, preset adapter_sl=paper; cost ~ F^2)
   joint_layers: 2
   heads: 4
   head_hidden: 64
 
 train:
-  batch_size: 256
+  batch_size: 128
   lr: 1.0e-3
   weight_decay: 0.0
   max_grad_norm: 1.0

@@ -1,6 +1,6 @@
 """Train an embodiment adapter by supervised learning on a collected dataset.
 
-python recipes/adapter_sl.py dataset=datasets/embodiment                     # explicit LSTM
+python recipes/adapter_sl.py dataset=runs/datasets/embodiment                     # explicit LSTM
 python recipes/adapter_sl.py dataset=... adapter.representation=latent
 python recipes/adapter_sl.py adapter_sl=smoke dataset=...                     # a tiny run
 python recipes/adapter_sl.py resume=runs/adapter_sl/<run>                     # continue
@@ -138,7 +138,8 @@ def train_adapter(cfg: dict, run_dir: Path) -> dict:
                 step += 1
                 bar.update(1)
                 bar.set_postfix(loss=f"{loss.item():.4f}", best=f"{best:.4f}", refresh=False)
-                if step % t["eval_every"] and step < t["max_steps"]:
+                out_of_time = deadline is not None and time.time() > deadline
+                if step % t["eval_every"] and step < t["max_steps"] and not out_of_time:
                     continue
                 rmse = validate(net, val, window, t.get("val_windows"))
                 metrics = {
@@ -155,7 +156,7 @@ def train_adapter(cfg: dict, run_dir: Path) -> dict:
                 if bad >= t["patience"]:
                     stopped = "early_stopping"
                     break
-                if deadline is not None and time.time() > deadline:
+                if out_of_time:
                     stopped = "max_minutes"
                     break
     finally:

@@ -53,11 +53,11 @@ IDENTITY = ("trajectories", "steps", "seed", "val_fraction", "grid", "policy_kin
 class CollectConfig:
     """What to collect (``configs/collect.yaml`` mirrors it)."""
 
-    out_dir: str = "datasets/embodiment"
+    out_dir: str = "runs/datasets/embodiment"
     policy: str = "artifacts/ppo_urma_embodiment/policy.pt"
     policy_kind: str = "oracle"
     adapter: str | None = None  # adapter checkpoint for policy_kind="adaptive"
-    trajectories: int = 576
+    trajectories: int = 2880
     steps: int = 1000
     num_envs: int = 144
     seed: int = 0

@@ -57,7 +57,7 @@ class AdapterConfig:
     encoder: str = "lstm"
     window: int = 20
     num_features: int = 8
-    embed_dim: int = 64  # F
+    embed_dim: int = 32  # F
     joint_layers: int = 2  # Transformer layers over the joint axis
     heads: int = 4
     temporal_layers: int = 1  # for the transformer temporal encoder

@@ -1,0 +1,28 @@
+# Collect the embodiment dataset for the adapter (embodyrl.data.CollectConfig mirrors this).
+#   python recipes/collect.py                                   # default size (see below)
+#   python recipes/collect.py trajectories=36 steps=200 out_dir=runs/datasets/tiny
+#   python recipes/collect.py trajectories=147456               # the paper's 147M steps (36 x 4096 x 1000)
+#   python recipes/collect.py policy_kind=adaptive adapter=<adapter.pt> out_dir=runs/datasets/round2
+# Rerun the same command to continue a stopped collection (finished trajectories are kept).
+out_dir: runs/datasets/embodiment  # runs/ is git-ignored: datasets are never committed
+policy: artifacts/ppo_urma_embodiment/policy.pt   # the frozen base policy (labels its E_lat latents)
+policy_kind: oracle       # oracle (true description) | adaptive (adapter in the loop, RMA round 2)
+adapter: null             # adapter checkpoint, for policy_kind=adaptive
+trajectories: 2880        # 20 x the 144 (embodiment, leg) pairs: 2.88M steps, ~6 GB, ~10 min here
+steps: 1000               # steps per trajectory (20 s); a fallen robot restarts in the same body
+num_envs: 144             # trajectories rolled in parallel (one chunk)
+seed: 0
+val_fraction: 0.2         # 8:2 split by trajectory
+exploration: deterministic  # deterministic (the mean action, as in evaluation) | random
+batch_steps: 50           # collector batch length per env (memory only)
+env: {}                   # overrides on the base policy's training env config
+nuisance_terms: null      # null: the base policy's training randomisation, full ranges
+grid: {}                  # CollectionGrid: joint_limit_scales, trunk_mass_offsets, legs
+threads: null             # MuJoCo threads (default: all cores)
+
+hydra:
+  run:
+    dir: ${out_dir}/logs/${now:%Y-%m-%d_%H-%M-%S}  # collect.log of each (re)run
+  output_subdir: null
+  job:
+    chdir: false
