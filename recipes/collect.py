@@ -35,7 +35,8 @@ def main(cfg: DictConfig) -> None:
     counts = card["counts"]
     print(f"dataset: {config.out_dir}")
     print(f"trajectories: {counts['trajectories_finished']} ({counts['steps_finished']} steps)")
-    print(f"train/val trajectories: {counts['train']['trajectories']}/{counts['val']['trajectories']}")
+    train, val = counts["train"]["trajectories"], counts["val"]["trajectories"]
+    print(f"train/val trajectories: {train}/{val}")
     print(f"collect seconds: {card['collect_seconds']}")
 
 
