@@ -6,32 +6,35 @@ import warnings
 
 from tensordict import TensorDictBase
 
+from embodyrl import keys
 from embodyrl.training.config import BlowupConfig
 
 __all__ = ["BlowupMonitor", "BlowupError", "batch_metrics"]
 
+EPISODE_REWARD = "episode_reward"  # RewardSum's running return (embodyrl.tasks.factory)
+
 
 def batch_metrics(data: TensorDictBase, env) -> dict[str, float]:
-    """Training statistics of one collected batch [N, T]."""
-    nxt = data["next"]
-    done = nxt["done"].squeeze(-1)
-    out: dict[str, float] = {"train/reward": nxt["reward"].mean().item()}
+    """Training statistics of one collected batch [N, T] (``env``: the batch's ``Go2Env``)."""
+    nxt = data[keys.NEXT]
+    done = nxt[keys.DONE].squeeze(-1)
+    out: dict[str, float] = {"train/reward": nxt[keys.REWARD].mean().item()}
     if bool(done.any()):
-        out["train/episode_return"] = nxt["episode_reward"][done].mean().item()
-        out["train/episode_length"] = nxt["step_count"][done].float().mean().item()
-        out["train/termination_rate"] = nxt["terminated"].squeeze(-1)[done].float().mean().item()
-    scales = env.cfg.rewards.scales
-    for key, value in nxt["reward_terms"].items():
-        out[f"reward_terms/{key}"] = value.mean().item()
-    track = nxt["reward_terms", "tracking_xy"].mean().item()
-    out["train/tracking_xy"] = track / (scales["tracking_xy"] * env.dt)
+        out["train/episode_return"] = nxt[EPISODE_REWARD][done].mean().item()
+        out["train/episode_length"] = nxt[keys.STEP_COUNT][done].float().mean().item()
+        terminated = nxt[keys.TERMINATED].squeeze(-1)[done]
+        out["train/termination_rate"] = terminated.float().mean().item()
+    for name, value in nxt[keys.REWARD_TERMS].items():
+        out[f"reward_terms/{name}"] = value.mean().item()
+    tracking = {"tracking_xy": nxt[keys.reward_term("tracking_xy")]}
+    out["train/tracking_xy"] = env.unweighted_reward_terms(tracking)["tracking_xy"].mean().item()
     out["train/blowups"] = float(env.blowup_count)
-    emb = nxt.get("embodiment")
-    for key in ("curriculum_level", "trunk_mass_offset", "joint_limit_scale"):
-        if key in emb:
-            value = emb[key].float()
-            out[f"embodiment/{key}_mean"] = value.mean().item()
-            out[f"embodiment/{key}_min"] = value.min().item()
+    emb = nxt[keys.EMBODIMENT]
+    for name in ("curriculum_level", "trunk_mass_offset", "joint_limit_scale"):
+        if name in emb:
+            value = emb[name].float()
+            out[f"embodiment/{name}_mean"] = value.mean().item()
+            out[f"embodiment/{name}_min"] = value.min().item()
     return out
 
 

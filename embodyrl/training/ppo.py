@@ -10,6 +10,7 @@ updates), log, evaluate (the evaluator object the recipe built), save. The run's
 from __future__ import annotations
 
 import signal
+import tempfile
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -265,9 +266,13 @@ class PPOTrainer:
 
 
 def _checkpoint_dir(run_dir: Path, keep_last: int) -> CheckpointManager:
+    """The run's checkpoints, after checking that the run folder can be written to."""
     try:
         run_dir.mkdir(parents=True, exist_ok=True)
-        return CheckpointManager(run_dir / "checkpoints", keep_last)
+        manager = CheckpointManager(run_dir / "checkpoints", keep_last)
+        for folder in (run_dir, manager.dir):
+            tempfile.TemporaryFile(dir=folder).close()  # a read-only folder fails here
+        return manager
     except OSError as e:
         raise CheckpointError(f"run folder {run_dir} is not writable: {e.strerror or e}") from None
 
