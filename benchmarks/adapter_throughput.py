@@ -54,6 +54,7 @@ def collection(args, root: Path) -> tuple[float, float]:
         plain.append(best_of(lambda: env.rollout(args.steps, break_when_any_done=False), 1))
         coll.append(best_of(lambda: collect.storage.write(
             range(args.num_envs), collect.collect_chunk(range(args.num_envs))), 1))  # fmt: skip
+    collect.write_card(0.0)
     return steps / min(coll), steps / min(plain)
 
 
@@ -102,10 +103,10 @@ def main() -> None:
     p.add_argument("--batch", type=int, default=1024, help="policy batch")
     p.add_argument("--train-batch", type=int, default=128)
     p.add_argument("--repeats", type=int, default=3)
-    p.add_argument("--threads", type=int, default=None)
+    p.add_argument("--threads", type=int, default=None, help="MuJoCo threads")
+    p.add_argument("--torch-threads", type=int, default=1)
     args = p.parse_args()
-    if args.threads:
-        torch.set_num_threads(args.threads)
+    torch.set_num_threads(args.torch_threads)
     with tempfile.TemporaryDirectory() as tmp:
         coll, plain = collection(args, Path(tmp))
         print(f"collection: {coll:,.0f} steps/s vs plain env rollout {plain:,.0f} steps/s "

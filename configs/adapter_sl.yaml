@@ -14,7 +14,7 @@ run_name: adapter_sl
 dataset: runs/datasets/embodiment
 policy: null                # base policy checkpoint: if given, must be the dataset's (sha256)
 resume: null                # run directory to continue (its latest.pt)
-threads: null               # torch threads (default: all cores)
+threads: 1                  # torch threads: more lose badly on a shared CPU (see docs/adaptation.md)
 
 adapter:                    # embodyrl.modules.adapters.AdapterConfig (CPU-sized defaults)
   representation: explicit  # explicit | latent

@@ -19,6 +19,8 @@ env: {}                   # overrides on the base policy's training env config
 nuisance_terms: null      # null: the base policy's training randomisation, full ranges
 grid: {}                  # CollectionGrid: joint_limit_scales, trunk_mass_offsets, legs
 threads: null             # MuJoCo threads (default: all cores)
+torch_threads: 1          # policy inference at this batch gains nothing from more, and on a
+                          # shared machine loses 4x (measured: 41 s vs 10 s a chunk at load 8)
 
 hydra:
   run:

@@ -24,9 +24,9 @@ from embodyrl.data import CollectConfig, Collection
 def main(cfg: DictConfig) -> None:
     values = OmegaConf.to_container(cfg, resolve=True)
     values.pop("hydra", None)
+    torch_threads = values.pop("torch_threads", 1)
     config = dataclass_from_dict(CollectConfig, values, "collect")
-    if config.threads:
-        torch.set_num_threads(int(config.threads))
+    torch.set_num_threads(int(torch_threads or 1))
     try:
         card = Collection(config).run()
     except KeyboardInterrupt:

@@ -171,13 +171,13 @@ class Collection:
         done = set(self.storage.finished())
         todo = [k for k in range(self.cfg.trajectories) if k not in done]
         n = self.cfg.num_envs
-        self._write_card(0.0)
+        self.write_card(0.0)
         with tqdm(total=self.cfg.trajectories, initial=len(done), unit="traj") as bar:
             for chunk in (todo[i : i + n] for i in range(0, len(todo), n)):
                 started = time.time()
                 self.storage.write(chunk, self.collect_chunk(chunk))
                 bar.update(len(chunk))
-                self._write_card(time.time() - started)
+                self.write_card(time.time() - started)
         return read_json(self.root / CARD, "dataset card")
 
     def collect_chunk(self, trajs: Sequence[int]) -> TensorDict:
@@ -204,7 +204,7 @@ class Collection:
         rows.set("traj", torch.as_tensor(trajs, dtype=torch.int64)[:, None].expand(n, steps))
         return rows
 
-    def _write_card(self, seconds: float) -> None:
+    def write_card(self, seconds: float) -> None:
         """Rewrite the card with the counts so far (``seconds``: the chunk just written)."""
         done = self.storage.finished()
         finished = set(done)
