@@ -66,6 +66,8 @@ def evaluation_lines(evaluation: Mapping[str, Any]) -> list[str]:
         if failed
         else f"Meets all {len(verdicts)} criteria."
     )
+    command = (evaluation.get("protocol") or {}).get("command")
+    reproduce = ["", "Reproduce:", "", f"```\n{command}\n```"] if command else []
     return [
         protocol_line(evaluation.get("protocol")),
         "",
@@ -82,6 +84,7 @@ def evaluation_lines(evaluation: Mapping[str, Any]) -> list[str]:
         verdict,
         "",
         *criteria_lines(verdicts),
+        *reproduce,
     ]
 
 
@@ -118,8 +121,6 @@ def render_card(out_dir: str | Path, state: Mapping[str, Any] | None = None) -> 
         *evaluation_lines(evaluation),
         "",
     ]
-    if protocol.get("command"):
-        lines += ["Reproduce:", "", f"```\n{protocol['command']}\n```", ""]
     if (out / "learning_curve.png").is_file():
         lines += ["## Learning curve", "", "![learning curve](learning_curve.png)", ""]
     videos = evaluation.get("videos", [])
