@@ -90,15 +90,19 @@ def main(cfg: DictConfig) -> None:
     verdicts = check_criteria(results, to_plain(cfg.criteria))
     print("\n".join(comparison_table(results)))
     print("\n".join(criteria_lines(verdicts)))
-    videos = record_condition_videos(
-        policy,
-        as_conditions(to_plain(cfg.videos)),
-        out_dir,
-        num_steps=cfg.video_steps,
-        seed=cfg.seed,
-        env_cfg=env_cfg,
-        band=band,
-    )
+    try:
+        videos = record_condition_videos(
+            policy,
+            as_conditions(to_plain(cfg.videos)),
+            out_dir,
+            num_steps=cfg.video_steps,
+            seed=cfg.seed,
+            env_cfg=env_cfg,
+            band=band,
+        )
+    except RuntimeError as e:  # no OpenGL here: keep the numbers, say why there is no video
+        print(f"no videos: {e}")
+        videos = []
     for path in videos:
         print(f"video: {path}")
     if cfg.export_dir:
