@@ -1,0 +1,50 @@
+"""The evaluation recipe end to end on a committed policy (2 trials, 5 steps): inline
+conditions from the command line, both description probes, partial and final results, a card
+that render_results.py regenerates."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def test_evaluate_then_render(tmp_path):
+    export = tmp_path / "toy_export"
+    cmd = [
+        sys.executable,
+        "recipes/evaluate_locomotion.py",
+        "checkpoint=artifacts/ppo_urma_nominal/policy.pt",
+        "trials=2",
+        "num_steps=5",
+        "eval_conditions=[fr_leg_0.3,"
+        "{name: rl_locked, joint_limit_scale: {RL: 0.0}, command: {vx: 0.4}}]",
+        "descriptions=[true,nominal]",
+        f"hydra.run.dir={tmp_path / 'run'}",
+        f"export_dir={export}",
+    ]
+    out = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert "rl_locked" in out.stdout and "No Adaptation" in out.stdout
+    evaluation = json.loads((export / "eval.json").read_text())
+    assert set(evaluation["results"]) == {"fr_leg_0.3", "rl_locked"}
+    assert set(evaluation["results"]["rl_locked"]) == {"true", "nominal"}
+    assert evaluation["results"]["rl_locked"]["true"]["cmd_vx"] == pytest.approx(0.4)
+    assert set(evaluation["criteria"]) == {"fr_leg_0.3/survival", "fr_leg_0.3/progress_speed"}
+    assert evaluation["protocol"]["conditions"]["rl_locked"]["joint_limit_scale"] == {"RL": 0.0}
+    partial = json.loads((tmp_path / "run" / "eval_partial.json").read_text())
+    assert partial["results"] == evaluation["results"]
+
+    doc = tmp_path / "results.md"
+    doc.write_text("<!-- BEGIN GENERATED: toy_export -->\n<!-- END GENERATED: toy_export -->\n")
+    (export / "MODEL_CARD.md").unlink()
+    render = [sys.executable, "recipes/render_results.py", str(export), "--doc", str(doc)]
+    out = subprocess.run(render, cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert "| rl_locked | 0.40, 0.00, 0.00 |" in (export / "MODEL_CARD.md").read_text()
+    assert "| rl_locked | 0.40, 0.00, 0.00 |" in doc.read_text()
