@@ -76,35 +76,7 @@ class PPOTrainer:
             probe = self.env.fake_tensordict()
             self.actor(probe)
             self.critic(probe)
-        self.loss = ClipPPOLoss(
-            self.actor,
-            self.critic,
-            clip_epsilon=c.ppo.clip_epsilon,
-            entropy_coeff=c.ppo.entropy_coeff,
-            critic_coeff=c.ppo.critic_coeff,
-            loss_critic_type="l2",
-            normalize_advantage=True,
-            clip_value=c.ppo.clip_value,
-        )
-        # deactivate_vmap: value and next value in two plain calls, so the critic's
-        # per-distinct-embodiment encoding (torch.unique) applies; vmap would bypass it.
-        self.gae = GAE(
-            gamma=c.ppo.gamma,
-            lmbda=c.ppo.lmbda,
-            value_network=self.critic,
-            average_gae=False,
-            deactivate_vmap=True,
-        )
-        self.optimizer = torch.optim.Adam(self.loss.parameters(), lr=c.ppo.lr)
-        p = c.ppo
-        self.schedule = LearningRateSchedule(
-            self.optimizer, p.lr_schedule, p.lr, p.target_kl, p.min_lr, p.max_lr
-        )
-        self.buffer = ReplayBuffer(
-            storage=LazyTensorStorage(c.frames_per_batch),
-            sampler=SamplerWithoutReplacement(),
-            batch_size=c.frames_per_batch // c.ppo.minibatches,
-        )
+        self._build_learner()
         self.collector = Collector(
             self.env,
             Autocast(self.actor, enabled=self.bf16_collect),
@@ -131,6 +103,38 @@ class PPOTrainer:
             self.logger.truncate_after(self.counters["iteration"] + 1)
         else:
             self.save()  # iteration 0: a run killed during its first save can still resume
+
+    def _build_learner(self) -> None:
+        """Clipped-PPO loss, GAE, Adam with its lr schedule, and the minibatch buffer."""
+        c, p = self.cfg, self.cfg.ppo
+        self.loss = ClipPPOLoss(
+            self.actor,
+            self.critic,
+            clip_epsilon=p.clip_epsilon,
+            entropy_coeff=p.entropy_coeff,
+            critic_coeff=p.critic_coeff,
+            loss_critic_type="l2",
+            normalize_advantage=True,
+            clip_value=p.clip_value,
+        )
+        # deactivate_vmap: value and next value in two plain calls, so the critic's
+        # per-distinct-embodiment encoding (torch.unique) applies; vmap would bypass it.
+        self.gae = GAE(
+            gamma=p.gamma,
+            lmbda=p.lmbda,
+            value_network=self.critic,
+            average_gae=False,
+            deactivate_vmap=True,
+        )
+        self.optimizer = torch.optim.Adam(self.loss.parameters(), lr=p.lr)
+        self.schedule = LearningRateSchedule(
+            self.optimizer, p.lr_schedule, p.lr, p.target_kl, p.min_lr, p.max_lr
+        )
+        self.buffer = ReplayBuffer(
+            storage=LazyTensorStorage(c.frames_per_batch),
+            sampler=SamplerWithoutReplacement(),
+            batch_size=c.frames_per_batch // p.minibatches,
+        )
 
     @property
     def counters(self) -> dict:
