@@ -240,3 +240,31 @@ def test_detects_runaway_base(model):
     sim._state[2, sim._qvel_at + 8] = 1e9  # a joint at 1e9 rad/s
     hold(sim)
     assert sim.unstable().tolist() == [True, False, True]
+
+
+def test_recording_captures_each_step_and_replay_leaves_the_state_alone(model):
+    sim = make(model, n=2)
+    ctrl = HOME.expand(2, -1) + 0.2
+    with sim.recording() as calls:
+        hold(sim)
+        sim.step(ctrl)
+    hold(sim)  # outside the block: not recorded
+    assert len(calls) == 2
+    np.testing.assert_allclose(calls[1][1][:, 0], ctrl.double().numpy(), rtol=1e-6)
+    assert calls[1][1].shape == (2, go2.N_SUBSTEPS, 12)
+    qpos, sensors = sim.qpos.clone(), sim.sensordata.clone()
+    sim.replay(calls)
+    assert torch.equal(sim.qpos, qpos) and torch.equal(sim.sensordata, sensors)
+
+
+def test_state_dict_round_trip_continues_identically(model):
+    a = make(model, n=2)
+    hold(a, 3)
+    state = a.state_dict()
+    b = make(model, n=2)
+    b.load_state_dict(state)
+    hold(a, 2)
+    hold(b, 2)
+    assert torch.equal(a.qpos, b.qpos) and torch.equal(a.qvel, b.qvel)
+    with pytest.raises(ValueError, match="does not fit"):
+        make(model, n=3).load_state_dict(state)
