@@ -8,7 +8,7 @@ out_dir: runs/datasets/embodiment  # runs/ is git-ignored: datasets are never co
 policy: artifacts/ppo_urma_embodiment/policy.pt   # the frozen base policy (labels its E_lat latents)
 policy_kind: oracle       # oracle (true description) | adaptive (adapter in the loop, RMA round 2)
 adapter: null             # adapter checkpoint, for policy_kind=adaptive
-trajectories: 2880        # 20 x the 144 (embodiment, leg) pairs: 2.88M steps, ~6 GB, ~10 min here
+trajectories: 1440        # 10 x the 144 (embodiment, leg) pairs: 1.44M steps, ~3 GB, <= 12 min here
 steps: 1000               # steps per trajectory (20 s); a fallen robot restarts in the same body
 num_envs: 144             # trajectories rolled in parallel (one chunk)
 seed: 0

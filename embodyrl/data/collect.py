@@ -57,7 +57,7 @@ class CollectConfig:
     policy: str = "artifacts/ppo_urma_embodiment/policy.pt"
     policy_kind: str = "oracle"
     adapter: str | None = None  # adapter checkpoint for policy_kind="adaptive"
-    trajectories: int = 2880
+    trajectories: int = 1440
     steps: int = 1000
     num_envs: int = 144
     seed: int = 0

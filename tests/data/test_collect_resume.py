@@ -57,7 +57,7 @@ def test_killed_collection_resumes_without_losing_or_duplicating(tmp_path):
     script = (
         "from tests.data.conftest import tiny_config\n"
         "from embodyrl.data import Collection\n"
-        f"Collection(tiny_config({str(root)!r}, num_envs=1, env={TINY_ENV!r})).run()\n"
+        f"Collection(tiny_config({str(root)!r}, num_envs=2, env={TINY_ENV!r})).run()\n"
     )
     env = {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONPATH": str(ROOT)}
     proc = subprocess.Popen([sys.executable, "-c", script], cwd=ROOT, env=env,
@@ -72,7 +72,7 @@ def test_killed_collection_resumes_without_losing_or_duplicating(tmp_path):
     kept = EmbodimentDataset(root, "train")
     kept_rows = {k: kept.data["features"][i * 24 : (i + 1) * 24].clone()
                  for i, k in enumerate(kept.card["split"]["train"]) if k in before}  # fmt: skip
-    Collection(tiny_config(root, num_envs=1, env=TINY_ENV)).run()
+    Collection(tiny_config(root, num_envs=2, env=TINY_ENV)).run()
     assert _finished(root) == list(range(10))
     train = EmbodimentDataset(root, "train")
     for i, k in enumerate(train.card["split"]["train"]):

@@ -69,7 +69,7 @@ def test_each_encoder_overfits_a_tiny_dataset(encoder):
         return (pj - joint).pow(2).mean() + (pb - body).pow(2).mean()
 
     first = loss().item()
-    for _ in range(300):
+    for _ in range(160):  # 10x is reached after ~110 steps for every encoder
         optimizer.zero_grad()
         value = loss()
         value.backward()
