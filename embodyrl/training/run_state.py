@@ -10,6 +10,7 @@ resumed run continues exactly where the saved one stood.
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any
 
@@ -67,10 +68,17 @@ class RunState:
         t.optimizer.load_state_dict(state["optimizer"])
         t.schedule.load_state_dict(state["schedule"])
         t.env.transform.load_state_dict(state["transforms"])
-        t.env.base_env.load_state_dict(state["env"])
-        carrier = t.collector._carrier
-        carrier.update(TensorDict(state["carrier"], batch_size=carrier.batch_size))
-        GlobalRNGState().load_state_dict(state["rng"])
+        if "env" in state:
+            t.env.base_env.load_state_dict(state["env"])
+            carrier = t.collector._carrier
+            carrier.update(TensorDict(state["carrier"], batch_size=carrier.batch_size))
+        else:
+            warnings.warn(
+                "this checkpoint predates exact resume (no env state): the envs start new "
+                "episodes, so the run goes on but not exactly as it would have",
+                stacklevel=3,
+            )
+        GlobalRNGState().load_state_dict(_global_rng_state(state["rng"]))
         self.counters.update(state["counters"])
         self.counters["resumes"] += 1
         self.init_from = state.get("init_from")
@@ -80,3 +88,18 @@ class RunState:
         """Actor and critic only (``init_from``: a new run from another run's weights)."""
         self.trainer.actor.load_state_dict(state["actor"])
         self.trainer.critic.load_state_dict(state["critic"])
+
+
+def _global_rng_state(rng: Mapping[str, Any]) -> Mapping[str, Any]:
+    """``GlobalRNGState`` form of a checkpoint's RNGs (older checkpoints stored ``torch``,
+    ``numpy`` as a dict and ``python``)."""
+    if "torch_cpu" in rng:
+        return rng
+    np_state = rng["numpy"]
+    numpy = tuple(np_state[k] for k in ("bit_generator", "key", "pos", "has_gauss"))
+    version, internal, gauss = rng["python"]
+    return {
+        "torch_cpu": rng["torch"],
+        "numpy": (*numpy, np_state["cached_gaussian"]),
+        "python": (version, tuple(internal), gauss),
+    }

@@ -295,3 +295,22 @@ def test_embodiment_preset_spans_the_identified_ranges_from_the_start(tmp_path):
     assert rand.friction.min() >= 1.0 + 0.5 * (0.05 - 1.0) - 1e-6  # still curriculum-scaled
     trainer.collector.shutdown()
     trainer.logger.close()
+
+
+def test_a_checkpoint_from_before_exact_resume_still_resumes(tmp_path):
+    """The committed stage-1 checkpoint's format (no env state, the old RNG layout)."""
+    PPOTrainer(make_cfg(*QUICK, "total_frames=128"), tmp_path).train()
+    latest = tmp_path / "checkpoints" / "latest.pt"
+    state = load_checkpoint(latest)
+    rng = state["rng"]
+    fields = ("bit_generator", "key", "pos", "has_gauss", "cached_gaussian")
+    numpy = dict(zip(fields, rng["numpy"], strict=True))
+    state["rng"] = {"torch": rng["torch_cpu"], "numpy": numpy, "python": rng["python"]}
+    for key in ("env", "carrier"):
+        del state[key]
+    del state["counters"]["blowup_streak"]
+    torch.save(state, latest)
+    with pytest.warns(UserWarning, match="predates exact resume"):
+        trainer = PPOTrainer(make_cfg(*QUICK, f"resume={latest}"), tmp_path)
+    trainer.train()
+    assert steps_of(read_csv(tmp_path)[1]) == [1, 2, 3]
