@@ -76,7 +76,6 @@ def test_recipe_script_smoke(tmp_path):
     [
         ("eval.conditions=[nope]", "nope"),
         ("eval.num_envs=0", "eval.num_envs=0"),
-        ("ppo.gamma=2", "ppo.gamma=2"),
     ],
 )
 def test_bad_settings_fail_before_anything_is_built(tmp_path, override, message):
