@@ -4,6 +4,8 @@
 defaults:
   - _self_
   - preset: null            # smoke | nominal | embodiment
+  - override hydra/job_logging: stdout  # no <job>.log file: a resume into a read-only run
+                                        # folder fails with the trainer's clear error
 
 seed: 0
 run_name: ppo_urma

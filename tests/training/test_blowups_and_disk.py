@@ -8,6 +8,7 @@ import pytest
 import torch
 
 from embodyrl.checkpoint import CheckpointError, load_checkpoint
+from embodyrl.training import ppo as ppo_mod
 from embodyrl.training.config import BlowupConfig
 from embodyrl.training.metrics import BlowupError, BlowupMonitor
 from embodyrl.training.ppo import PPOTrainer
@@ -86,3 +87,17 @@ def test_unwritable_run_folder_is_one_clear_error(tmp_path):
     blocker.write_text("a file where the run folder should go")
     with pytest.raises(CheckpointError, match=r"run folder .*file/run is not writable"):
         PPOTrainer(make_cfg(*QUICK), blocker / "run")
+
+
+def test_resume_into_a_read_only_run_folder_is_one_clear_error(tmp_path, monkeypatch):
+    PPOTrainer(make_cfg(*QUICK, "total_frames=64"), tmp_path).train()
+    latest = tmp_path / "checkpoints" / "latest.pt"
+
+    def read_only(*args, **kwargs):
+        raise PermissionError(errno.EROFS, "Read-only file system")
+
+    monkeypatch.setattr(ppo_mod.tempfile, "TemporaryFile", read_only)
+    with pytest.raises(CheckpointError, match=r"run folder .* is not writable: Read-only file"):
+        PPOTrainer(make_cfg(*QUICK, f"resume={latest}", "total_frames=128"), tmp_path)
+    monkeypatch.undo()
+    assert load_checkpoint(latest)["counters"]["iteration"] == 1
