@@ -43,7 +43,7 @@ def best_of(fn, repeats: int) -> float:
 
 def collection(args, root: Path) -> tuple[float, float]:
     """(collection steps/s, plain rollout steps/s) on ``num_envs`` envs x ``steps``."""
-    cfg = CollectConfig(out_dir=str(root), policy=POLICY, trajectories=args.num_envs,
+    cfg = CollectConfig(out_dir=str(root), base_policy=POLICY, trajectories=args.num_envs,
                         steps=args.steps, num_envs=args.num_envs, threads=args.threads)  # fmt: skip
     collect = Collection(cfg)
     env = make_env(args.num_envs, 0, collect.env_cfg, {"terms": collect.terms},

@@ -12,7 +12,7 @@ defaults:
 seed: 0
 run_name: adapter_sl
 dataset: runs/datasets/embodiment
-policy: null                # base policy checkpoint: if given, must be the dataset's (sha256)
+base_policy: null           # base policy checkpoint: if given, must be the dataset's (sha256)
 resume: null                # run directory to continue (its latest.pt)
 threads: 1                  # torch threads: more lose badly on a shared CPU (see docs/adaptation.md)
 

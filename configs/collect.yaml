@@ -2,12 +2,12 @@
 #   python recipes/collect.py                                   # default size (see below)
 #   python recipes/collect.py trajectories=36 steps=200 out_dir=runs/datasets/tiny
 #   python recipes/collect.py trajectories=147456               # the paper's 147M steps (36 x 4096 x 1000)
-#   python recipes/collect.py policy_kind=adaptive adapter=<adapter.pt> out_dir=runs/datasets/round2
+#   python recipes/collect.py policy=adaptive adapter=<adapter.pt> out_dir=runs/datasets/round2
 # Rerun the same command to continue a stopped collection (finished trajectories are kept).
 out_dir: runs/datasets/embodiment  # runs/ is git-ignored: datasets are never committed
-policy: artifacts/ppo_urma_embodiment/policy.pt   # the frozen base policy (labels its E_lat latents)
-policy_kind: oracle       # oracle (true description) | adaptive (adapter in the loop, RMA round 2)
-adapter: null             # adapter checkpoint, for policy_kind=adaptive
+base_policy: artifacts/ppo_urma_embodiment/policy.pt   # frozen base policy (its E_lat labels latents)
+policy: oracle            # who acts: oracle (true description) | adaptive (adapter in the loop, RMA round 2)
+adapter: null             # adapter checkpoint, for policy=adaptive
 trajectories: 1440        # 10 x the 144 (embodiment, leg) pairs: 1.44M steps, ~3 GB, <= 12 min here
 steps: 1000               # steps per trajectory (20 s); a fallen robot restarts in the same body
 num_envs: 144             # trajectories rolled in parallel (one chunk)

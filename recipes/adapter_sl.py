@@ -39,19 +39,19 @@ LATEST, BEST = "latest.pt", "best.pt"
 
 def check_dataset(cfg: dict, train: EmbodimentDataset, adapter_cfg: AdapterConfig) -> None:
     """Errors that name the mismatch between the run's settings and the dataset."""
-    card = train.card
+    base = train.card["base_policy"]
     if adapter_cfg.representation == "latent" and adapter_cfg.latent_dim != train.latent_dim:
         raise ValueError(
             f"adapter.latent_dim={adapter_cfg.latent_dim} but dataset {train.root} holds "
-            f"{train.latent_dim}-dim latents (base policy sha256 {card['policy']['sha256'][:12]})"
+            f"{train.latent_dim}-dim latents (base policy sha256 {base['sha256'][:12]})"
         )
-    if cfg.get("policy"):
-        given = file_sha256(cfg["policy"])
-        if given != card["policy"]["sha256"]:
+    if cfg.get("base_policy"):
+        given = file_sha256(cfg["base_policy"])
+        if given != base["sha256"]:
             raise ValueError(
-                f"base policy {cfg['policy']} (sha256 {given[:12]}) is not the policy dataset "
-                f"{train.root} was collected with ({card['policy']['path']}, sha256 "
-                f"{card['policy']['sha256'][:12]})"
+                f"base policy {cfg['base_policy']} (sha256 {given[:12]}) is not the policy "
+                f"dataset {train.root} was collected with ({base['path']}, sha256 "
+                f"{base['sha256'][:12]})"
             )
 
 
@@ -121,7 +121,7 @@ def train_adapter(cfg: dict, run_dir: Path) -> dict:
             "metrics": metrics,
             "config": cfg,
             "dataset": {"path": str(cfg["dataset"]), "card": train.card["counts"]},
-            "base_policy": train.card["policy"],
+            "base_policy": train.card["base_policy"],
             "commits": sorted(set((resume or {}).get("commits", [])) | {git_commit()}),
         }
         save_checkpoint(path, state)

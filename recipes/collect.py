@@ -3,7 +3,7 @@
 python recipes/collect.py                                        # configs/collect.yaml
 python recipes/collect.py trajectories=36 steps=200 out_dir=runs/datasets/tiny
 python recipes/collect.py trajectories=147456                    # the paper's 147M steps
-python recipes/collect.py policy_kind=adaptive adapter=<adapter.pt> out_dir=runs/datasets/round2
+python recipes/collect.py policy=adaptive adapter=<adapter.pt> out_dir=runs/datasets/round2
 
 Rerun the same command to continue after Ctrl-C or a kill: finished trajectories are kept.
 """

@@ -8,8 +8,8 @@ gravity, offsets, initial pose, sensor noise) drawn from their full ranges; a ro
 is reset and goes on in the same embodiment. A finished chunk is written and recorded before
 the next starts, so Ctrl-C or a kill loses only the chunk in flight and a rerun continues.
 
-The acting policy is the base policy (``policy_kind="oracle"``: it reads the true
-description) or the adaptive policy (``"adaptive"``: adapter in the loop, RMA's second round);
+The acting policy is the base policy (``policy="oracle"``: it reads the true description)
+or the adaptive policy (``policy="adaptive"``: adapter in the loop, RMA's second round);
 either way the labels are the truth of the visited states.
 """
 
@@ -42,10 +42,10 @@ from embodyrl.provenance import git_commit
 from embodyrl.robots.go2 import constants as go2
 from embodyrl.tasks.factory import make_env
 
-POLICY_KINDS = ("oracle", "adaptive")
+POLICIES = ("oracle", "adaptive")
 EXPLORATION = {"deterministic": ExplorationType.DETERMINISTIC, "random": ExplorationType.RANDOM}
 #: Config fields that define the data; a rerun into the same directory must keep them.
-IDENTITY = ("trajectories", "steps", "seed", "val_fraction", "grid", "policy_kind", "env",
+IDENTITY = ("trajectories", "steps", "seed", "val_fraction", "grid", "policy", "env",
             "nuisance_terms", "exploration")  # fmt: skip
 
 
@@ -54,9 +54,9 @@ class CollectConfig:
     """What to collect (``configs/collect.yaml`` mirrors it)."""
 
     out_dir: str = "runs/datasets/embodiment"
-    policy: str = "artifacts/ppo_urma_embodiment/policy.pt"
-    policy_kind: str = "oracle"
-    adapter: str | None = None  # adapter checkpoint for policy_kind="adaptive"
+    base_policy: str = "artifacts/ppo_urma_embodiment/policy.pt"
+    policy: str = "oracle"  # which policy acts: POLICIES
+    adapter: str | None = None  # adapter checkpoint for policy="adaptive"
     trajectories: int = 1440
     steps: int = 1000
     num_envs: int = 144
@@ -70,10 +70,10 @@ class CollectConfig:
     threads: int | None = None
 
     def __post_init__(self) -> None:
-        if self.policy_kind not in POLICY_KINDS:
-            raise ValueError(f"policy_kind {self.policy_kind!r} is not one of {list(POLICY_KINDS)}")
-        if self.policy_kind == "adaptive" and not self.adapter:
-            raise ValueError("policy_kind='adaptive' needs adapter=<adapter checkpoint>")
+        if self.policy not in POLICIES:
+            raise ValueError(f"policy {self.policy!r} is not one of {list(POLICIES)}")
+        if self.policy == "adaptive" and not self.adapter:
+            raise ValueError("policy='adaptive' needs adapter=<adapter checkpoint>")
         if self.exploration not in EXPLORATION:
             raise ValueError(f"exploration {self.exploration!r} is not one of {list(EXPLORATION)}")
         for name in ("trajectories", "steps", "num_envs", "batch_steps"):
@@ -120,12 +120,12 @@ class Collection:
         self.cfg = cfg
         self.root = Path(cfg.out_dir)
         self.grid = CollectionGrid(**cfg.grid)
-        policy, state = load_policy(cfg.policy)
+        policy, state = load_policy(cfg.base_policy)
         self.encoder = split_actor(policy)[0].module
         self.latent_dim = int(state["config"].get("model", {}).get("latent_dim", 128))
         self.window = 1  # the oracle needs no history: store each step's features only
-        if cfg.policy_kind == "adaptive":
-            policy, states = load_adaptive_policy(cfg.policy, cfg.adapter)
+        if cfg.policy == "adaptive":
+            policy, states = load_adaptive_policy(cfg.base_policy, cfg.adapter)
             self.window = int(states["adapter"]["adapter_config"]["window"])
         self.actor = policy
         self.env_cfg, self.terms = training_setup(state, cfg)
@@ -139,7 +139,10 @@ class Collection:
         cfg = asdict(self.cfg)
         card = {
             "config": cfg,
-            "policy": {"path": self.cfg.policy, "sha256": file_sha256(self.cfg.policy)},
+            "base_policy": {
+                "path": self.cfg.base_policy,
+                "sha256": file_sha256(self.cfg.base_policy),
+            },
             "adapter": None,
             "grid": self.grid.describe(),
             "split": self.split,
@@ -157,8 +160,8 @@ class Collection:
 
     def _check_same(self, old: dict, new: dict) -> None:
         diff = [k for k in IDENTITY if old["config"].get(k) != new["config"].get(k)]
-        if old["policy"]["sha256"] != new["policy"]["sha256"]:
-            diff.append("policy (sha256 " + old["policy"]["sha256"][:12] + " on disk)")
+        if old["base_policy"]["sha256"] != new["base_policy"]["sha256"]:
+            diff.append("base_policy (sha256 " + old["base_policy"]["sha256"][:12] + " on disk)")
         if diff:
             raise ValueError(
                 f"{self.root} holds a dataset made with different {diff}; "

@@ -12,7 +12,7 @@ POLICY = str(ROOT / "artifacts/ppo_urma_embodiment/policy.pt")
 
 def tiny_config(out_dir, **overrides) -> CollectConfig:
     """10 trajectories x 24 steps in chunks of 5 envs, one thread."""
-    values = {"out_dir": str(out_dir), "policy": POLICY, "trajectories": 10, "steps": 24,
+    values = {"out_dir": str(out_dir), "base_policy": POLICY, "trajectories": 10, "steps": 24,
               "num_envs": 5, "batch_steps": 8, "threads": 1}  # fmt: skip
     return CollectConfig(**{**values, **overrides})
 

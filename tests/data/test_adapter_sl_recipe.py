@@ -82,7 +82,7 @@ def test_dataset_mismatches_are_named(tiny_dataset, tmp_path):
     other = tmp_path / "other_policy.pt"
     save_checkpoint(other, {"actor": {}, "config": {}})
     with pytest.raises(ValueError, match="is not the policy dataset .* was collected with"):
-        recipe.train_adapter(cfg(tiny_dataset, f"+policy={other}"), tmp_path / "a")
+        recipe.train_adapter(cfg(tiny_dataset, f"base_policy={other}"), tmp_path / "a")
     with pytest.raises(ValueError, match="adapter.latent_dim=5 but dataset .* 32-dim latents"):
         recipe.train_adapter(
             cfg(tiny_dataset, "adapter.representation=latent", "+adapter.latent_dim=5"),

@@ -1,4 +1,4 @@
-"""policy_kind=adaptive: the adaptive policy acts (its window length from the adapter) and the
+"""policy=adaptive: the adaptive policy acts (its window length from the adapter) and the
 rows are still labelled with the truth."""
 
 import json
@@ -22,12 +22,12 @@ def test_adaptive_collection_labels_with_the_truth(tmp_path):
     save_checkpoint(path, {**adapter_state(adapter), "base_policy": base})
     root = tmp_path / "round2"
     collection = Collection(
-        tiny_config(root, trajectories=5, steps=12, policy_kind="adaptive", adapter=str(path))
+        tiny_config(root, trajectories=5, steps=12, policy="adaptive", adapter=str(path))
     )
     assert collection.window == 7
     card = collection.run()
     assert card["adapter"]["sha256"] == file_sha256(path)
-    assert json.loads((root / "card.json").read_text())["config"]["policy_kind"] == "adaptive"
+    assert json.loads((root / "card.json").read_text())["config"]["policy"] == "adaptive"
     train = EmbodimentDataset(root, "train")
     grid = CollectionGrid()
     for i, k in enumerate(train.trajectories):

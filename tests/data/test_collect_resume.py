@@ -86,4 +86,4 @@ def test_rerun_with_other_settings_is_refused(tiny_dataset):
     with pytest.raises(ValueError, match=r"different \['steps'\]"):
         Collection(tiny_config(tiny_dataset, steps=30, env=TINY_ENV))
     with pytest.raises(ValueError, match="needs adapter="):
-        tiny_config(tiny_dataset, policy_kind="adaptive")
+        tiny_config(tiny_dataset, policy="adaptive")

@@ -70,7 +70,7 @@ def test_windows_cut_at_sampling_time_equal_the_online_window(tmp_path):
 
 def test_collected_card_and_truth_labels(tiny_dataset):
     card = json.loads((tiny_dataset / CARD).read_text())
-    assert card["policy"]["sha256"] == file_sha256(POLICY)
+    assert card["base_policy"]["sha256"] == file_sha256(POLICY)
     assert card["counts"]["trajectories_finished"] == 10 and card["counts"]["train"]["steps"] == 192
     assert card["commits"] and card["grid"]["joint_limit_scales"][0] == 0.0
     assert set(card["split"]["train"]).isdisjoint(card["split"]["val"])
