@@ -120,7 +120,8 @@ def train_adapter(cfg: dict, run_dir: Path) -> dict:
             "best_metrics": best_metrics,
             "metrics": metrics,
             "config": cfg,
-            "dataset": {"path": str(cfg["dataset"]), "card": train.card["counts"]},
+            "dataset": {"path": str(cfg["dataset"]), "counts": train.card["counts"]},
+            "features": train.card.get("features", {}),
             "base_policy": train.card["base_policy"],
             "commits": sorted(set((resume or {}).get("commits", [])) | {git_commit()}),
         }

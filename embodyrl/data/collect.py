@@ -28,7 +28,7 @@ from torchrl.collectors import Collector
 from torchrl.envs.utils import ExplorationType
 from tqdm import tqdm
 
-from embodyrl.adaptation import HISTORY, HistoryWindow
+from embodyrl.adaptation import FEATURE_NAMES, HISTORY, HistoryWindow
 from embodyrl.config_utils import dataclass_from_dict, to_plain
 from embodyrl.data.dataset import CARD, PROGRESS, DatasetStorage, read_json, write_json
 from embodyrl.data.grid import CollectionGrid, split_trajectories
@@ -129,6 +129,12 @@ class Collection:
             self.window = int(states["adapter"]["adapter_config"]["window"])
         self.actor = policy
         self.env_cfg, self.terms = training_setup(state, cfg)
+        env_cfg = dataclass_from_dict(Go2EnvConfig, self.env_cfg, "env")
+        # the scales the features are computed with: deploy with the same HistoryWindow
+        self.feature_scales = {
+            "action_scale": env_cfg.action_scale,
+            "joint_pos_scale": env_cfg.obs_scales.joint_pos,
+        }
         self.split = split_trajectories(cfg.trajectories, cfg.val_fraction)
         self.card = self._card()
         self.storage = DatasetStorage(
@@ -148,6 +154,7 @@ class Collection:
             "split": self.split,
             "steps_per_trajectory": self.cfg.steps,
             "latent_dim": self.latent_dim,
+            "features": {"names": list(FEATURE_NAMES), **self.feature_scales},
             "env": self.env_cfg,
             "nuisance_terms": self.terms,
         }
@@ -189,8 +196,7 @@ class Collection:
         terms = {**copy.deepcopy(self.terms), **self.grid.term_values(trajs)}
         env_seed = self.cfg.seed * 1_000_003 + int(trajs[0])
         env = make_env(n, env_seed, self.env_cfg, {"terms": terms}, nthread=self.cfg.threads)
-        env_cfg = dataclass_from_dict(Go2EnvConfig, self.env_cfg, "env")
-        env.append_transform(HistoryWindow.for_env_config(env_cfg, self.window))
+        env.append_transform(HistoryWindow(self.window, **self.feature_scales))
         torch.manual_seed(env_seed)
         collector = Collector(
             env,

@@ -7,7 +7,7 @@ import pytest
 import torch
 from tensordict import TensorDict
 
-from embodyrl.adaptation import HISTORY, HISTORY_MASK, HistoryWindow
+from embodyrl.adaptation import FEATURE_NAMES, HISTORY, HISTORY_MASK, HistoryWindow
 from embodyrl.data.dataset import CARD, DatasetStorage, EmbodimentDataset, row_shapes, write_json
 from embodyrl.modules.adaptive_policy import file_sha256
 from embodyrl.tasks.factory import make_env
@@ -73,6 +73,8 @@ def test_collected_card_and_truth_labels(tiny_dataset):
     assert card["base_policy"]["sha256"] == file_sha256(POLICY)
     assert card["counts"]["trajectories_finished"] == 10 and card["counts"]["train"]["steps"] == 192
     assert card["commits"] and card["grid"]["joint_limit_scales"][0] == 0.0
+    assert card["features"] == {"names": list(FEATURE_NAMES), "action_scale": 0.3,
+                                "joint_pos_scale": 1.0}  # fmt: skip
     assert set(card["split"]["train"]).isdisjoint(card["split"]["val"])
     train = EmbodimentDataset(tiny_dataset, "train")
     # trajectory 0: front-left leg locked (scale 0): range min = max = nominal on its joints
