@@ -121,8 +121,8 @@ class Collection:
         self.root = Path(cfg.out_dir)
         self.grid = CollectionGrid(**cfg.grid)
         policy, state = load_policy(cfg.base_policy)
-        self.encoder = split_actor(policy)[0].module
-        self.latent_dim = int(state["config"].get("model", {}).get("latent_dim", 128))
+        encoder, core = split_actor(policy)
+        self.encoder, self.latent_dim = encoder.module, core.module.cfg.latent_dim
         self.window = 1  # the oracle needs no history: store each step's features only
         if cfg.policy == "adaptive":
             policy, states = load_adaptive_policy(cfg.base_policy, cfg.adapter)
