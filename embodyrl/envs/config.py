@@ -157,6 +157,9 @@ class Go2EnvConfig:
     fall_height: float = 0.12  # ... or the trunk sinks below this height (m)
     init_height_clearance: float = 0.01  # feet start this far above the floor (m)
     terminate_above_joint_speed: float | None = None  # rad/s; None: no speed termination
+    # False: a scaled joint range is only the joint's physical limit (targets keep the full
+    # mechanical range and press the joint against its limit, as on the paper's hardware).
+    clamp_targets_to_joint_range: bool = True
     commands: CommandConfig = field(default_factory=CommandConfig)
     rewards: RewardConfig = field(default_factory=RewardConfig)
     obs_scales: ObservationScales = field(default_factory=ObservationScales)
@@ -175,6 +178,7 @@ class Go2EnvConfig:
         check_number("fall_tilt_cos", self.fall_tilt_cos, -1.0, 1.0)
         check_number("fall_height", self.fall_height, 0.0, 1.0)
         check_number("init_height_clearance", self.init_height_clearance, 0.0, 0.5)
+        check_bool("clamp_targets_to_joint_range", self.clamp_targets_to_joint_range)
         if self.terminate_above_joint_speed is not None:
             check_number(
                 "terminate_above_joint_speed", self.terminate_above_joint_speed, 0.0, low_open=True

@@ -159,7 +159,9 @@ class Go2Env(EnvStateMixin, EnvBase):
         if "trunk_mass" in names:
             self.sim.set_trunk_mass(ids, b.trunk_mass[ids])
         if "joint_range" in names:
-            self.sim.set_joint_ranges(ids, b.joint_range[ids])
+            self.sim.set_joint_ranges(
+                ids, b.joint_range[ids], clamp_targets=self.cfg.clamp_targets_to_joint_range
+            )
         if "torque_limit" in names:
             self.sim.set_torque_limits(ids, b.torque_limit[ids])
         if names & {"kp", "kd"}:

@@ -66,8 +66,12 @@ class SimBackend(abc.ABC):
         """Set the trunk mass [k] (kg), scaling the trunk inertia by the same ratio."""
 
     @abc.abstractmethod
-    def set_joint_ranges(self, env_ids: torch.Tensor, ranges: torch.Tensor) -> None:
-        """Set joint ranges [k, J, 2] (rad): physical limits and the clamp on PD targets."""
+    def set_joint_ranges(
+        self, env_ids: torch.Tensor, ranges: torch.Tensor, *, clamp_targets: bool = True
+    ) -> None:
+        """Set joint ranges [k, J, 2] (rad) as physical limits and, with ``clamp_targets``,
+        as the clamp on PD targets too; without it the targets keep the joint's full
+        mechanical range, so a target beyond the limit presses the joint against it."""
 
     @abc.abstractmethod
     def set_torque_limits(self, env_ids: torch.Tensor, limits: torch.Tensor) -> None:

@@ -77,6 +77,7 @@ class MujocoCpuBackend(SimBackend):
         if self._trunk < 0 or self._floor < 0:
             raise ValueError(f"model lacks body {trunk_body!r} or geom {floor_geom!r}")
         self._joint_ids = model.actuator_trnid[:, 0].copy()
+        self._ctrlrange0 = model.actuator_ctrlrange.copy()  # the full mechanical ranges
         self._trunk_mass0 = float(model.body_mass[self._trunk])
         self._trunk_inertia0 = model.body_inertia[self._trunk].copy()
 
@@ -214,11 +215,13 @@ class MujocoCpuBackend(SimBackend):
             self.models[i].body_mass[b] = m
             self.models[i].body_inertia[b] = self._trunk_inertia0 * (m / self._trunk_mass0)
 
-    def set_joint_ranges(self, env_ids: torch.Tensor, ranges: torch.Tensor) -> None:
+    def set_joint_ranges(
+        self, env_ids: torch.Tensor, ranges: torch.Tensor, *, clamp_targets: bool = True
+    ) -> None:
         r = _np(ranges)
         for i, rng in zip(_ids(env_ids), r, strict=True):
             self.models[i].jnt_range[self._joint_ids] = rng
-            self.models[i].actuator_ctrlrange[:] = rng
+            self.models[i].actuator_ctrlrange[:] = rng if clamp_targets else self._ctrlrange0
 
     def set_torque_limits(self, env_ids: torch.Tensor, limits: torch.Tensor) -> None:
         lim = _np(limits)
