@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 from embodyrl.envs.checks import check_bool, check_count, check_number
@@ -40,32 +41,37 @@ class CommandConfig:
         check_number("commands.deadband", self.deadband, 0.0, 1.0)
 
 
+#: Default reward term scales: the paper's table "Reward terms" first, then small
+#: regularisers from the works it builds on, then the hardware speed penalty (off).
+DEFAULT_REWARD_SCALES: dict[str, float] = {
+    "tracking_xy": 2.0,
+    "tracking_yaw": 1.0,
+    "pitch_roll": -5.0,
+    "base_height": -30.0,
+    "base_z_velocity": -2.0,
+    "air_time": 0.2,
+    "stand_still": -5.0,
+    "joint_limit": -200.0,
+    "joint_torque_limit": -200.0,
+    "joint_velocity_limit": -10.0,
+    "action_rate": -0.01,
+    "torques": -2e-4,
+    "roll_pitch_rate": -0.05,
+    "hardware_joint_speed": 0.0,
+}
+
+
 @dataclass
 class RewardConfig:
     """Reward term scales (each multiplied by the control dt) and term parameters.
 
-    The first ten scales are the paper's Table "Reward terms"; the regularisers after them
-    are small extras from the works it builds on. A scale of 0 switches a term off.
+    ``scales`` given at construction is merged into :data:`DEFAULT_REWARD_SCALES`: a partial
+    mapping (e.g. ``{"hardware_joint_speed": -2.0}``) changes only the terms it names, and a
+    scale of 0 switches a term off explicitly. Unknown term names are kept here and refused
+    by the env (``rewards.check_reward_config``, which knows the terms).
     """
 
-    scales: dict[str, float] = field(
-        default_factory=lambda: {
-            "tracking_xy": 2.0,
-            "tracking_yaw": 1.0,
-            "pitch_roll": -5.0,
-            "base_height": -30.0,
-            "base_z_velocity": -2.0,
-            "air_time": 0.2,
-            "stand_still": -5.0,
-            "joint_limit": -200.0,
-            "joint_torque_limit": -200.0,
-            "joint_velocity_limit": -10.0,
-            "action_rate": -0.01,
-            "torques": -2e-4,
-            "roll_pitch_rate": -0.05,
-            "hardware_joint_speed": 0.0,
-        }
-    )
+    scales: dict[str, float] = field(default_factory=lambda: dict(DEFAULT_REWARD_SCALES))
     tracking_sigma: float = 0.25
     base_height_target: float = 0.28
     air_time_target: float = 0.5
@@ -75,6 +81,15 @@ class RewardConfig:
     clip_at_zero: bool = True  # clip the total reward at >= 0, as the URMA works do
 
     def __post_init__(self) -> None:
+        if not isinstance(self.scales, Mapping):
+            raise TypeError(
+                f"rewards.scales must be a mapping of term name to scale, got {self.scales!r}"
+            )
+        # A mapping naming every default term stays exactly as given (its order is the
+        # summation order); a partial one is laid over the defaults, in their order.
+        given = dict(self.scales)
+        partial = not set(DEFAULT_REWARD_SCALES) <= set(given)
+        self.scales = {**DEFAULT_REWARD_SCALES, **given} if partial else given
         self.check()
 
     def check(self) -> None:

@@ -7,7 +7,7 @@ import math
 import pytest
 import torch
 
-from embodyrl.envs.config import RewardConfig
+from embodyrl.envs.config import DEFAULT_REWARD_SCALES, RewardConfig
 from embodyrl.envs.kinematics import from_roll_pitch_yaw, rotate_inverse
 from embodyrl.envs.rewards import (
     REWARD_TERMS,
@@ -187,8 +187,13 @@ def _two_env_state() -> StepState:
     return state
 
 
+def only(**scales: float) -> dict[str, float]:
+    """Scales with every other term switched off (a partial mapping would keep defaults)."""
+    return {**dict.fromkeys(DEFAULT_REWARD_SCALES, 0.0), **scales}
+
+
 def test_compute_rewards_weights_by_scale_dt_and_penalty_scale():
-    cfg = RewardConfig(scales={"tracking_xy": 2.0, "base_height": -30.0, "torques": 0.0})
+    cfg = RewardConfig(scales=only(tracking_xy=2.0, base_height=-30.0, torques=0.0))
     dt = 0.02
     penalty = torch.tensor([1.0, 0.5])
     total, terms = compute_rewards(_two_env_state(), cfg, dt, penalty)
@@ -203,7 +208,7 @@ def test_compute_rewards_weights_by_scale_dt_and_penalty_scale():
 
 
 def test_compute_rewards_without_clip_or_penalty_scale():
-    cfg = RewardConfig(scales={"tracking_xy": 2.0, "base_height": -30.0}, clip_at_zero=False)
+    cfg = RewardConfig(scales=only(tracking_xy=2.0, base_height=-30.0), clip_at_zero=False)
     total, terms = compute_rewards(_two_env_state(), cfg, 0.02)
     torch.testing.assert_close(total, terms["tracking_xy"] + terms["base_height"])
     assert total[1] < 0.0
