@@ -114,6 +114,11 @@ class EmbodimentRandomization(Transform):
         self.register_buffer(LEVEL, torch.zeros(0, 1))
         self.register_buffer("episode_steps", torch.zeros(0, dtype=torch.long))
         self.register_buffer("episode_error", torch.zeros(0))
+        # Yaw-rate error sums only when the curriculum judges them (default state unchanged).
+        self._stats = _STATS
+        if self.curriculum is not None and self.curriculum.max_yaw_error is not None:
+            self._stats = (*_STATS, "episode_yaw_error")
+            self.register_buffer("episode_yaw_error", torch.zeros(0))
         self.__dict__["_checked"] = None  # batch size the per-env settings were checked for
         self.__dict__["_stale"] = False  # physics lags the buffers (after load_state_dict)
         self.__dict__["_episodes"] = [0, 0]  # ended episodes, successes since metrics()
@@ -164,7 +169,8 @@ class EmbodimentRandomization(Transform):
         start = 1.0 if self.curriculum is None else self.curriculum.initial_level
         setattr(self, LEVEL, torch.full((n, 1), float(start)))
         self.episode_steps = torch.zeros(n, dtype=torch.long)
-        self.episode_error = torch.zeros(n)
+        for name in self._stats[1:]:
+            setattr(self, name, torch.zeros(n))
 
     # ---------------------------------------------------------------- embodiment
     def embodiment_fields(
@@ -234,7 +240,8 @@ class EmbodimentRandomization(Transform):
         if self._init_pose:
             env.set_start_pose(ids, torch.cat([self.init_roll_pitch[ids], self.init_yaw[ids]], -1))
         self.episode_steps[ids] = 0
-        self.episode_error[ids] = 0.0
+        for name in self._stats[1:]:
+            getattr(self, name)[ids] = 0.0
 
     def _update_levels(self, env, ids: torch.Tensor) -> None:
         steps = self.episode_steps[ids]
@@ -242,7 +249,8 @@ class EmbodimentRandomization(Transform):
         if not len(ids):
             return
         error = self.episode_error[ids] / steps
-        success = self.curriculum.success(steps, error, env.cfg.episode_length)
+        yaw = self.episode_yaw_error[ids] / steps if "episode_yaw_error" in self._stats else None
+        success = self.curriculum.success(steps, error, env.cfg.episode_length, yaw)
         self.curriculum_level[ids] = self.curriculum.update(self.curriculum_level[ids], success)
         self._episodes[0] += len(ids)
         self._episodes[1] += int(success.sum())
@@ -299,8 +307,12 @@ class EmbodimentRandomization(Transform):
         command = tensordict.get(keys.COMMAND, None)
         if command is None:
             command = next_tensordict.get(keys.COMMAND)
-        velocity = env.physics_state()["base_lin_vel_body"][..., :2]
+        physics = env.physics_state()
+        velocity = physics["base_lin_vel_body"][..., :2]
         self.episode_error += (command[..., :2] - velocity).norm(dim=-1).to(torch.float32)
+        if "episode_yaw_error" in self._stats:
+            yaw_rate = physics["base_ang_vel"][..., 2]
+            self.episode_yaw_error += (command[..., 2] - yaw_rate).abs().to(torch.float32)
         self.episode_steps += 1
         return self._write_state(next_tensordict)
 
@@ -338,7 +350,10 @@ class EmbodimentRandomization(Transform):
         self.seed = int(state["seed"])
 
     def _load_from_state_dict(self, state_dict, prefix, *args, **kwargs) -> None:
-        for name in (*STATE_TERMS, LEVEL, *_STATS):
+        yaw, err = prefix + "episode_yaw_error", state_dict.get(prefix + "episode_error")
+        if "episode_yaw_error" in self._stats and yaw not in state_dict and err is not None:
+            state_dict[yaw] = torch.zeros_like(err)  # a checkpoint from before the yaw bound
+        for name in (*STATE_TERMS, LEVEL, *self._stats):
             value = state_dict.get(prefix + name)
             if value is not None and value.shape != getattr(self, name).shape:
                 setattr(self, name, torch.empty_like(value))
