@@ -1,4 +1,5 @@
-"""Velocity command sampling: vx, vy and yaw rate from ranges, sometimes all zero."""
+"""Velocity command sampling: vx, vy and yaw rate from ranges, sometimes on one axis only,
+sometimes all zero."""
 
 from __future__ import annotations
 
@@ -21,8 +22,19 @@ class CommandSampler:
         u = torch.rand(n, 3, generator=generator)
         cmd = self.low + u * self.width
         cmd = torch.where(cmd.abs() < self.cfg.deadband, torch.zeros_like(cmd), cmd)
+        if self.cfg.axis_only_prob > 0.0:  # no extra draws otherwise: same stream as before
+            cmd = self._keep_one_axis(cmd, generator)
         zero = torch.rand(n, 1, generator=generator) < self.cfg.zero_prob
         return cmd.masked_fill(zero, 0.0)
+
+    def _keep_one_axis(self, cmd: torch.Tensor, generator: torch.Generator) -> torch.Tensor:
+        """With probability ``axis_only_prob`` per command, zero all but one uniformly
+        chosen axis (vx, vy or yaw rate)."""
+        n = cmd.shape[0]
+        chosen = torch.rand(n, 1, generator=generator) < self.cfg.axis_only_prob
+        axis = torch.randint(0, 3, (n, 1), generator=generator)
+        others = torch.arange(3) != axis
+        return cmd.masked_fill(chosen & others, 0.0)
 
     def resample_mask(self, n: int, generator: torch.Generator) -> torch.Tensor:
         """Bool [n]: which envs draw a new command this step."""

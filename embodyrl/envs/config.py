@@ -14,7 +14,8 @@ MAX_COMMAND = 5.0
 
 @dataclass
 class CommandConfig:
-    """Velocity commands: uniform ranges, resampled at random times, sometimes zero."""
+    """Velocity commands: uniform ranges, resampled at random times, sometimes zero, and
+    with ``axis_only_prob`` non-zero on one axis only (lateral walking, turning in place)."""
 
     vx: tuple[float, float] = (-1.0, 1.0)
     vy: tuple[float, float] = (-0.5, 0.5)
@@ -22,6 +23,7 @@ class CommandConfig:
     resample_prob: float = 0.002  # per env per control step (mean interval 10 s)
     zero_prob: float = 0.05  # probability that a sampled command is all zero
     deadband: float = 0.02  # components smaller than this are set to zero
+    axis_only_prob: float = 0.0  # probability that only one (uniformly chosen) axis is kept
 
     def __post_init__(self) -> None:
         self.check()
@@ -36,7 +38,7 @@ class CommandConfig:
             hi = check_number(f"commands.{name}[1]", lo_hi[1], -MAX_COMMAND, MAX_COMMAND)
             if lo > hi:
                 raise ValueError(f"commands.{name}={tuple(lo_hi)} is inverted: need low <= high")
-        for name in ("resample_prob", "zero_prob"):
+        for name in ("resample_prob", "zero_prob", "axis_only_prob"):
             check_number(f"commands.{name}", getattr(self, name), 0.0, 1.0)
         check_number("commands.deadband", self.deadband, 0.0, 1.0)
 
