@@ -57,6 +57,9 @@ def test_a_checkpoint_that_would_run_code_is_refused_and_runs_nothing(tmp_path, 
     with pytest.raises(CheckpointError, match=r"refusing to load checkpoint .*evil\.pt.*trusted"):
         load_checkpoint(path)
     assert not victim.exists()
+    if how == "torch_save":  # the payload is real: the explicit trusted path runs it
+        load_checkpoint(path, trusted=True)
+        assert victim.exists()
 
 
 @pytest.mark.parametrize(
