@@ -63,7 +63,7 @@ def test_standing_under_a_turn_command_fails_only_with_the_yaw_bound():
 def test_yaw_error_sum_is_checkpointed_only_when_judged():
     assert "episode_yaw_error" not in EmbodimentRandomization(curriculum=True).state_dict()
     env = _turn_in_place_env(Curriculum(max_yaw_error=0.5))
-    env.rollout(3, break_when_any_done=False)
+    env.rollout(3, lambda td: td.set("action", torch.zeros(2, 12)), break_when_any_done=False)
     state = env.transform.state_dict()
     assert state["episode_yaw_error"].gt(2.0).all()  # 3 steps x ~1 rad/s missed
     fresh = EmbodimentRandomization(curriculum=Curriculum(max_yaw_error=0.5), seed=0)
