@@ -3,11 +3,17 @@
 # stays within the Go2's 15 rad/s hardware limit, sees sensor noise, tracks lateral and yaw
 # commands, and has a reason to read its description. Why each change: docs/base_policy.md.
 # Start it from the committed embodiment policy:
-#   python recipes/ppo_urma.py preset=base init_from=artifacts/ppo_urma_embodiment/policy.pt
+#   python recipes/ppo_urma.py preset=base init_from=artifacts/ppo_urma_embodiment_v1/policy.pt
 run_name: ppo_urma_base
 total_frames: 100_000_000
 env:
   sensor_noise: {enabled: true}
+  # A scaled range is imposed physically only (stiff joint limits), as on the paper's hardware;
+  # with the targets clamped into it, knowing the range changed nothing for that leg (see
+  # docs/base_policy.md, cause 2).
+  clamp_targets_to_joint_range: false
+  commands:
+    axis_only_prob: 0.3           # pure vx, vy or yaw commands: lateral walking, turning in place
   # No speed termination: the committed policy, sampled as in training, would hit 15 rad/s
   # after a median 19 steps (20 rad/s: 69 steps); the squared penalty below does the work.
   terminate_above_joint_speed: null
@@ -40,6 +46,7 @@ randomization:
   # it only the description tells the policy what changed.
   mid_episode_prob: 0.001
   curriculum:
+    max_yaw_error: 0.3            # a circling robot is no success
     initial_level: 0.7            # the committed policy ended its run at 0.79
     step: 0.05
 ppo:
