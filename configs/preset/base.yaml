@@ -21,7 +21,7 @@ env:
     tracking_sigma: 0.15          # 0.25: standing under a 0.3 m/s lateral command kept 70 % of tracking_xy
     hardware_speed_limit: 15.0
     hardware_speed_soft: 0.8      # the penalty starts at 12 rad/s, what the nominal policy peaks at
-    scales:                       # the whole dict: a partial one would switch the other terms off
+    scales:                       # listed in full for the record (a partial mapping merges into the defaults)
       tracking_xy: 2.0
       tracking_yaw: 1.5           # 1.0: turning at 0.13 of 0.5 rad/s, circling with a locked leg
       pitch_roll: -5.0
