@@ -13,6 +13,7 @@ interrupted run keeps what it measured.
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import json
 import shlex
 import sys
@@ -60,6 +61,7 @@ def main(cfg: DictConfig) -> None:
         "command": shlex.join(["python", *sys.argv]),
         "commit": git_commit(),
         "checkpoint": str(cfg.checkpoint),
+        "checkpoint_md5": hashlib.md5(Path(cfg.checkpoint).read_bytes()).hexdigest(),
         "trials": cfg.trials,
         "seed": cfg.seed,
         "descriptions": descriptions,
