@@ -141,7 +141,8 @@ def protocol_line(protocol: Mapping[str, Any] | None) -> str:
         "docs/evaluation.md (random start heading, small roll/pitch, narrow friction/motor/PD/"
         f"nominal draws, sensor noise {'on' if protocol['band']['sensor_noise'] else 'off'}), "
         f"failure = fall or any joint above {protocol['failure']['joint_speed_limit']} rad/s; "
-        f"evaluated at commit `{protocol.get('commit', '?')[:12]}`."
+        f"evaluated at commit `{protocol.get('commit', '?')[:12]}` on `policy.pt` with md5 "
+        f"`{protocol.get('checkpoint_md5', '?')[:12]}`."
     )
 
 
