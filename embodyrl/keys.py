@@ -51,6 +51,8 @@ ACTION = "action"
 """Joint targets relative to the nominal pose, in units of the action scale [N, J]."""
 
 REWARD = "reward"
+EPISODE_REWARD = "episode_reward"
+"""Running return of the current episode [N, 1] (TorchRL ``RewardSum``'s output)."""
 DONE = "done"
 TERMINATED = "terminated"
 TRUNCATED = "truncated"
@@ -62,6 +64,28 @@ LOC = "loc"
 SCALE = "scale"
 ACTION_LOG_PROB = "action_log_prob"
 STATE_VALUE = "state_value"
+
+# ------------------------------------------------------------------ adaptation
+HISTORY = "history"
+"""Per-joint feature window [N, J, T, 8], oldest step first (``HistoryWindow``'s output)."""
+
+HISTORY_MASK = "history_mask"
+"""[N, T] bool: True where the window's step belongs to the current episode."""
+
+ESTIMATE = "estimate"
+"""Sub-tensordict of what an adapter estimates about the body (never the env's truth)."""
+
+EST_JOINT_PARAMS = (ESTIMATE, "joint_params")
+"""Explicit adapter: per-joint adaptable parameters [N, J, 4] (ADAPTABLE_COLUMNS order)."""
+
+EST_JOINT_LATENT = (ESTIMATE, "joint_latent")
+"""Latent adapter: per-joint latent [N, J, L] (or E_lat of the explicit estimate)."""
+
+EST_BODY_DESCRIPTION = (ESTIMATE, "body_description")
+"""Both adapters: body description (trunk-mass offset / MASS_SCALE) [N, 1]."""
+
+EST_JOINT_DESCRIPTION = (ESTIMATE, "joint_description")
+"""Explicit adaptive policy: the full joint description it feeds E_lat [N, J, 13]."""
 
 
 def reward_term(name: str) -> tuple[str, str]:

@@ -7,8 +7,9 @@ each along the time axis, and the per-step keys are dropped again. ``CatFrames``
 only the envs named by ``_reset``, so a reset env's window restarts (its mask becomes
 ``[False, ..., False, True]``) and no other env's window moves.
 
-Output (batch [N]): ``"history"`` [N, J, T, 8] float32, oldest step first, zeros before the
-episode start; ``"history_mask"`` [N, T] bool, False where the step precedes the episode.
+Output (batch [N]): ``keys.HISTORY`` [N, J, T, 8] float32, oldest step first, zeros before
+the episode start; ``keys.HISTORY_MASK`` [N, T] bool, False where the step precedes the
+episode.
 """
 
 from __future__ import annotations
@@ -20,12 +21,7 @@ from torchrl.envs import CatFrames, Compose, ExcludeTransform, Transform
 
 from embodyrl.adaptation.features import NUM_FEATURES, step_features
 from embodyrl.envs.config import Go2EnvConfig
-from embodyrl.keys import BODY_STATE, JOINT_STATE
-
-HISTORY = "history"
-"""Per-joint feature window [N, J, T, 8], oldest first (until ``embodyrl.keys`` holds it)."""
-HISTORY_MASK = "history_mask"
-"""[N, T] bool: True where the window's step belongs to the current episode."""
+from embodyrl.keys import BODY_STATE, HISTORY, HISTORY_MASK, JOINT_STATE
 
 _FRAME = "history_frame"
 _VALID = "history_valid"

@@ -28,13 +28,32 @@ from torchrl.collectors import Collector
 from torchrl.envs.utils import ExplorationType
 from tqdm import tqdm
 
-from embodyrl.adaptation import FEATURE_NAMES, HISTORY, HistoryWindow
+from embodyrl.adaptation import FEATURE_NAMES, HistoryWindow
 from embodyrl.config_utils import dataclass_from_dict, to_plain
-from embodyrl.data.dataset import CARD, PROGRESS, DatasetStorage, read_json, write_json
+from embodyrl.data.dataset import (
+    BODY_TARGET,
+    CARD,
+    FEATURES,
+    GRID_KEYS,
+    JOINT_PARAMS,
+    LATENT_TARGET,
+    PROGRESS,
+    STEP,
+    TRAJ,
+    DatasetStorage,
+    read_json,
+    write_json,
+)
 from embodyrl.data.grid import CollectionGrid, split_trajectories
 from embodyrl.envs import Go2EnvConfig
 from embodyrl.envs.description import ADAPTABLE_COLUMNS
-from embodyrl.keys import BODY_DESCRIPTION, JOINT_DESCRIPTION, STEP_COUNT, embodiment_term
+from embodyrl.keys import (
+    BODY_DESCRIPTION,
+    HISTORY,
+    JOINT_DESCRIPTION,
+    STEP_COUNT,
+    embodiment_term,
+)
 from embodyrl.modules.adaptive_policy import file_sha256, load_adaptive_policy
 from embodyrl.modules.loading import load_policy
 from embodyrl.modules.urma import split_actor
@@ -89,7 +108,7 @@ def training_setup(policy_state: Mapping[str, Any], cfg: CollectConfig) -> tuple
     terms = cfg.nuisance_terms
     if terms is None:
         terms = (to_plain(trained.get("randomization")) or {}).get("terms", {}) or {}
-    terms = {k: v for k, v in terms.items() if k not in ("joint_limit_scale", "trunk_mass_offset")}
+    terms = {k: v for k, v in terms.items() if k not in GRID_KEYS}
     return env_cfg, terms
 
 
@@ -101,13 +120,12 @@ def step_rows(batch: TensorDict, encoder: torch.nn.Module) -> TensorDict:
         latent = encoder(joint)
     return TensorDict(
         {
-            "step_count": batch.get(STEP_COUNT)[..., 0],
-            "features": batch.get(HISTORY)[..., -1, :],
-            "joint_params": joint[..., list(ADAPTABLE_COLUMNS.values())],
-            "body_description": batch.get(BODY_DESCRIPTION),
-            "joint_latent": latent,
-            "joint_limit_scale": batch.get(embodiment_term("joint_limit_scale")),
-            "trunk_mass_offset": batch.get(embodiment_term("trunk_mass_offset")),
+            STEP: batch.get(STEP_COUNT)[..., 0],
+            FEATURES: batch.get(HISTORY)[..., -1, :],
+            JOINT_PARAMS: joint[..., list(ADAPTABLE_COLUMNS.values())],
+            BODY_TARGET: batch.get(BODY_DESCRIPTION),
+            LATENT_TARGET: latent,
+            **{name: batch.get(embodiment_term(name)) for name in GRID_KEYS},
         },
         batch_size=batch.batch_size,
     )
@@ -210,7 +228,7 @@ class Collection:
         parts = [step_rows(batch, self.encoder) for batch in collector]
         collector.shutdown()
         rows = torch.cat(parts, dim=1)[:, :steps]
-        rows.set("traj", torch.as_tensor(trajs, dtype=torch.int64)[:, None].expand(n, steps))
+        rows.set(TRAJ, torch.as_tensor(trajs, dtype=torch.int64)[:, None].expand(n, steps))
         return rows
 
     def write_card(self, seconds: float) -> None:

@@ -30,29 +30,34 @@ from pathlib import Path
 import torch
 from tensordict import TensorDict
 
-from embodyrl.adaptation import HISTORY, HISTORY_MASK, NUM_FEATURES
+from embodyrl.adaptation import NUM_FEATURES
 from embodyrl.io import atomic_write
+from embodyrl.keys import HISTORY, HISTORY_MASK
 
 SPLITS = ("train", "val")
 CARD = "card.json"
 PROGRESS = "progress.json"
-TARGET_KEYS = ("joint_params", "body_description", "joint_latent")
-GRID_KEYS = ("joint_limit_scale", "trunk_mass_offset")
-ROW_KEYS = ("traj", "step_count", "features", *TARGET_KEYS, *GRID_KEYS)
+# Row keys: the dataset's own on-disk names (not env keys; see the module docstring).
+TRAJ, STEP, FEATURES = "traj", "step_count", "features"
+JOINT_PARAMS, BODY_TARGET, LATENT_TARGET = "joint_params", "body_description", "joint_latent"
+JOINT_LIMIT_SCALE, TRUNK_MASS_OFFSET = "joint_limit_scale", "trunk_mass_offset"
+TARGET_KEYS = (JOINT_PARAMS, BODY_TARGET, LATENT_TARGET)
+GRID_KEYS = (JOINT_LIMIT_SCALE, TRUNK_MASS_OFFSET)
+ROW_KEYS = (TRAJ, STEP, FEATURES, *TARGET_KEYS, *GRID_KEYS)
 
 
 def row_shapes(num_joints: int, latent_dim: int) -> dict[str, tuple[tuple[int, ...], torch.dtype]]:
     """Shape (per row) and dtype of every row key."""
     f32 = torch.float32
     return {
-        "traj": ((), torch.int64),
-        "step_count": ((), torch.int64),
-        "features": ((num_joints, NUM_FEATURES), f32),
-        "joint_params": ((num_joints, 4), f32),
-        "body_description": ((1,), f32),
-        "joint_latent": ((num_joints, latent_dim), f32),
-        "joint_limit_scale": ((4,), f32),
-        "trunk_mass_offset": ((1,), f32),
+        TRAJ: ((), torch.int64),
+        STEP: ((), torch.int64),
+        FEATURES: ((num_joints, NUM_FEATURES), f32),
+        JOINT_PARAMS: ((num_joints, 4), f32),
+        BODY_TARGET: ((1,), f32),
+        LATENT_TARGET: ((num_joints, latent_dim), f32),
+        JOINT_LIMIT_SCALE: ((4,), f32),
+        TRUNK_MASS_OFFSET: ((1,), f32),
     }
 
 
@@ -147,7 +152,7 @@ class EmbodimentDataset:
         self.data = TensorDict.load_memmap(self.root / split)
         slots = torch.tensor([i for i, k in enumerate(trajs) if k in finished])
         self.rows = (slots[:, None] * self.steps + torch.arange(self.steps)).reshape(-1)
-        self.num_joints, self.latent_dim = self.data["joint_latent"].shape[1:]
+        self.num_joints, self.latent_dim = self.data[LATENT_TARGET].shape[1:]
 
     def __len__(self) -> int:
         return len(self.rows)
@@ -158,10 +163,10 @@ class EmbodimentDataset:
         d = torch.arange(window - 1, -1, -1)  # steps back, oldest first
         start = ends - ends % self.steps  # rows of one trajectory are contiguous
         idx = (ends[:, None] - d).clamp_min(start[:, None])
-        mask = d <= self.data["step_count"][ends][:, None]
-        feats = self.data["features"][idx.reshape(-1)].reshape(*idx.shape, self.num_joints, -1)
+        mask = d <= self.data[STEP][ends][:, None]
+        feats = self.data[FEATURES][idx.reshape(-1)].reshape(*idx.shape, self.num_joints, -1)
         feats = feats * mask[..., None, None]
-        out = self.data[ends].exclude("features", "step_count").to_tensordict()
+        out = self.data[ends].exclude(FEATURES, STEP).to_tensordict()
         out.set(HISTORY, feats.transpose(1, 2).contiguous())
         out.set(HISTORY_MASK, mask)
         return out

@@ -14,32 +14,34 @@ from __future__ import annotations
 import torch
 from tensordict import TensorDictBase
 
+from embodyrl.data.dataset import BODY_TARGET, JOINT_PARAMS, LATENT_TARGET
 from embodyrl.envs.description import ADAPTABLE_COLUMNS
+from embodyrl.keys import HISTORY, HISTORY_MASK
 from embodyrl.modules.adapters import Adapter
 
 BODY_GROUP = "trunk_mass"
 
 
 def joint_target_key(representation: str) -> str:
-    return "joint_params" if representation == "explicit" else "joint_latent"
+    return JOINT_PARAMS if representation == "explicit" else LATENT_TARGET
 
 
 def targets(batch: TensorDictBase, representation: str) -> tuple[torch.Tensor, torch.Tensor]:
     """(per-joint target [B, J, P], body target [B, 1]) of a dataset batch."""
-    return batch.get(joint_target_key(representation)), batch.get("body_description")
+    return batch.get(joint_target_key(representation)), batch.get(BODY_TARGET)
 
 
 def groups(representation: str) -> dict[str, slice]:
     """Target group name -> slice of the per-joint channels (the body is ``BODY_GROUP``)."""
     if representation == "explicit":
         return {name: slice(i, i + 1) for i, name in enumerate(ADAPTABLE_COLUMNS)}
-    return {"joint_latent": slice(None)}
+    return {LATENT_TARGET: slice(None)}
 
 
 def normalised_loss(adapter: Adapter, batch: TensorDictBase) -> torch.Tensor:
     """MSE on normalised targets: mean over joint channels + mean over the body channel."""
     joint, body = targets(batch, adapter.cfg.representation)
-    pred_joint, pred_body = adapter.normalised(batch.get("history"), batch.get("history_mask"))
+    pred_joint, pred_body = adapter.normalised(batch.get(HISTORY), batch.get(HISTORY_MASK))
     joint_n = (joint - adapter.joint_mean) / adapter.joint_std
     body_n = (body - adapter.body_mean) / adapter.body_std
     return (pred_joint - joint_n).pow(2).mean() + (pred_body - body_n).pow(2).mean()
@@ -62,7 +64,7 @@ class GroupErrors:
     def add(self, batch: TensorDictBase) -> None:
         a = self.adapter
         joint, body = targets(batch, a.cfg.representation)
-        pred_joint, pred_body = a.normalised(batch.get("history"), batch.get("history_mask"))
+        pred_joint, pred_body = a.normalised(batch.get(HISTORY), batch.get(HISTORY_MASK))
         err_joint_n = pred_joint - (joint - a.joint_mean) / a.joint_std
         err_body_n = pred_body - (body - a.body_mean) / a.body_std
         for name, cols in self.groups.items():

@@ -29,19 +29,14 @@ from torch import nn
 from embodyrl.checkpoint import load_checkpoint
 from embodyrl.config_utils import dataclass_from_dict
 from embodyrl.envs.description import ADAPTABLE_COLUMNS, joint_structure
+from embodyrl.keys import (
+    EST_BODY_DESCRIPTION,
+    EST_JOINT_LATENT,
+    EST_JOINT_PARAMS,
+    HISTORY,
+    HISTORY_MASK,
+)
 from embodyrl.modules.layers import mlp
-
-HISTORY = "history"  # until embodyrl.keys holds the adaptation keys (docs/adaptation.md)
-HISTORY_MASK = "history_mask"
-ESTIMATE = "estimate"
-EST_JOINT_PARAMS = (ESTIMATE, "joint_params")
-"""Explicit adapter: per-joint adaptable parameters [N, J, 4] (ADAPTABLE_COLUMNS order)."""
-EST_JOINT_LATENT = (ESTIMATE, "joint_latent")
-"""Latent adapter: per-joint latent [N, J, L] (or E_lat of the explicit estimate)."""
-EST_BODY_DESCRIPTION = (ESTIMATE, "body_description")
-"""Both: body description (trunk-mass offset / MASS_SCALE) [N, 1]."""
-EST_JOINT_DESCRIPTION = (ESTIMATE, "joint_description")
-"""Explicit adaptive policy: the full joint description it feeds E_lat [N, J, 13]."""
 
 REPRESENTATIONS = ("explicit", "latent")
 ENCODERS = ("lstm", "gru", "mlp", "transformer")

@@ -1,7 +1,7 @@
 """The adaptive policy: history -> adapter -> frozen URMA, one ``ProbabilisticActor``.
 
-It never reads the true description: the adapter writes its estimates under ``"estimate"``
-(``EST_*`` keys of :mod:`embodyrl.modules.adapters`), the fixed structural descriptors and
+It never reads the true description: the adapter writes its estimates under
+``keys.ESTIMATE`` (the ``EST_*`` keys of :mod:`embodyrl.keys`), the fixed structural descriptors and
 the non-adapted columns (velocity limit, PD gains) come from the canonical Go2 model, and the
 frozen E_lat / D_act run on copies of the base policy's modules re-keyed to those estimates.
 The base policy's parameters are frozen (``requires_grad=False``); the adapter's stay as
@@ -9,7 +9,7 @@ they were, so PPO (``ClipPPOLoss``) can fine-tune the adapter through the frozen
 
     policy, _ = load_policy("artifacts/ppo_urma_embodiment/policy.pt")
     adapter, _ = load_adapter("runs/adapter_sl/<run>/best.pt")
-    actor = make_adaptive_policy(policy, adapter)   # reads "history", "history_mask", states
+    actor = make_adaptive_policy(policy, adapter)   # reads keys.HISTORY, HISTORY_MASK, states
 """
 
 from __future__ import annotations
@@ -26,16 +26,18 @@ from torchrl.modules import ProbabilisticActor
 
 from embodyrl.envs.body import Embodiment
 from embodyrl.envs.description import ADAPTABLE_COLUMNS, describe
-from embodyrl.keys import ACTION, BODY_STATE, JOINT_STATE, LOC, SCALE
-from embodyrl.modules.adapters import (
+from embodyrl.keys import (
+    ACTION,
+    BODY_STATE,
     EST_BODY_DESCRIPTION,
     EST_JOINT_DESCRIPTION,
     EST_JOINT_LATENT,
     EST_JOINT_PARAMS,
-    Adapter,
-    go2_structure,
-    load_adapter,
+    JOINT_STATE,
+    LOC,
+    SCALE,
 )
+from embodyrl.modules.adapters import Adapter, go2_structure, load_adapter
 from embodyrl.modules.loading import load_policy
 from embodyrl.modules.urma import split_actor
 

@@ -11,8 +11,6 @@ from embodyrl.training.config import BlowupConfig
 
 __all__ = ["BlowupMonitor", "BlowupError", "batch_metrics"]
 
-EPISODE_REWARD = "episode_reward"  # RewardSum's running return (embodyrl.tasks.factory)
-
 
 def batch_metrics(data: TensorDictBase, env) -> dict[str, float]:
     """Training statistics of one collected batch [N, T] (``env``: the batch's ``Go2Env``)."""
@@ -20,7 +18,7 @@ def batch_metrics(data: TensorDictBase, env) -> dict[str, float]:
     done = nxt[keys.DONE].squeeze(-1)
     out: dict[str, float] = {"train/reward": nxt[keys.REWARD].mean().item()}
     if bool(done.any()):
-        out["train/episode_return"] = nxt[EPISODE_REWARD][done].mean().item()
+        out["train/episode_return"] = nxt[keys.EPISODE_REWARD][done].mean().item()
         out["train/episode_length"] = nxt[keys.STEP_COUNT][done].float().mean().item()
         terminated = nxt[keys.TERMINATED].squeeze(-1)[done]
         out["train/termination_rate"] = terminated.float().mean().item()

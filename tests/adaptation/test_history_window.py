@@ -6,8 +6,9 @@ from tensordict import TensorDict
 from torchrl.collectors import Collector
 from torchrl.envs.utils import check_env_specs
 
-from embodyrl.adaptation import FEATURE_NAMES, HISTORY, HISTORY_MASK, HistoryWindow, StepFeatures
+from embodyrl.adaptation import FEATURE_NAMES, HistoryWindow, StepFeatures
 from embodyrl.adaptation.features import step_features
+from embodyrl.keys import HISTORY, HISTORY_MASK
 from embodyrl.tasks.factory import make_env
 
 T = 5

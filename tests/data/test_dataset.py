@@ -7,8 +7,9 @@ import pytest
 import torch
 from tensordict import TensorDict
 
-from embodyrl.adaptation import FEATURE_NAMES, HISTORY, HISTORY_MASK, HistoryWindow
+from embodyrl.adaptation import FEATURE_NAMES, HistoryWindow
 from embodyrl.data.dataset import CARD, DatasetStorage, EmbodimentDataset, row_shapes, write_json
+from embodyrl.keys import HISTORY, HISTORY_MASK
 from embodyrl.modules.adaptive_policy import file_sha256
 from embodyrl.tasks.factory import make_env
 from tests.data.conftest import POLICY

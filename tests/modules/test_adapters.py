@@ -4,11 +4,9 @@ import pytest
 import torch
 
 from embodyrl.checkpoint import save_checkpoint
+from embodyrl.keys import EST_BODY_DESCRIPTION, EST_JOINT_LATENT, EST_JOINT_PARAMS
 from embodyrl.modules.adapters import (
     ENCODERS,
-    EST_BODY_DESCRIPTION,
-    EST_JOINT_LATENT,
-    EST_JOINT_PARAMS,
     AdapterConfig,
     adapter_state,
     load_adapter,

@@ -12,6 +12,7 @@ from torchrl.objectives import ClipPPOLoss
 from embodyrl.adaptation import HistoryWindow
 from embodyrl.checkpoint import save_checkpoint
 from embodyrl.envs.description import ADAPTABLE_COLUMNS
+from embodyrl.keys import EST_BODY_DESCRIPTION, EST_JOINT_DESCRIPTION
 from embodyrl.modules import URMAConfig, make_urma_actor, make_urma_critic, split_actor
 from embodyrl.modules.adapters import AdapterConfig, adapter_state, make_adapter
 from embodyrl.modules.adaptive_policy import (
@@ -63,7 +64,7 @@ def test_garbage_embodiment_leaves_actions_bit_identical(representation):
     assert not torch.equal(
         td["embodiment", "joint_description"], _garbage(td)["embodiment", "joint_description"]
     )
-    for key in ("loc", "scale", "action", ("estimate", "body_description")):
+    for key in ("loc", "scale", "action", EST_BODY_DESCRIPTION):
         assert torch.equal(clean[key], dirty[key]), key
 
 
@@ -73,7 +74,7 @@ def test_runs_in_a_collector_and_through_clip_ppo_with_the_base_frozen(represent
     collector = Collector(_env(), actor, frames_per_batch=3 * 4, total_frames=3 * 4)
     batch = next(iter(collector))
     collector.shutdown()
-    assert ("estimate", "body_description") in batch.keys(include_nested=True)
+    assert EST_BODY_DESCRIPTION in batch.keys(include_nested=True)
     batch["advantage"] = torch.randn(*batch.shape, 1)
     batch["value_target"] = torch.randn(*batch.shape, 1)
     loss_module = ClipPPOLoss(actor, make_urma_critic(URMA))
@@ -115,7 +116,7 @@ def test_an_estimate_equal_to_the_truth_acts_like_the_oracle(representation):
     torch.testing.assert_close(adaptive["loc"], oracle["loc"], rtol=0, atol=1e-6)
     torch.testing.assert_close(adaptive["scale"], oracle["scale"], rtol=0, atol=1e-6)
     if representation == "explicit":
-        desc = adaptive["estimate", "joint_description"]
+        desc = adaptive[EST_JOINT_DESCRIPTION]
         torch.testing.assert_close(desc, canonical.expand_as(desc))
 
 
