@@ -1,4 +1,5 @@
-"""Crash-safe file writes: the one temp-file + fsync + replace helper of the project.
+"""Crash-safe file writes (the one temp-file + fsync + replace helper of the project) and
+the file digest that checkpoints and datasets name their inputs by.
 
 A reader (or a resumed run) sees either the old file or the new one, never half a file. A
 process killed mid-write leaves a hidden ``.<name>.*.tmp`` next to the target;
@@ -7,13 +8,14 @@ process killed mid-write leaves a hidden ``.<name>.*.tmp`` next to the target;
 
 from __future__ import annotations
 
+import hashlib
 import os
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
 from typing import BinaryIO
 
-__all__ = ["atomic_write", "remove_stale_temps"]
+__all__ = ["atomic_write", "file_sha256", "remove_stale_temps"]
 
 TEMP_SUFFIX = ".tmp"
 
@@ -68,3 +70,13 @@ def remove_stale_temps(directory: str | os.PathLike) -> list[Path]:
     for p in stale:
         p.unlink(missing_ok=True)
     return stale
+
+
+def file_sha256(path: str | os.PathLike) -> str:
+    """Hex SHA-256 of a file, read in 1 MiB blocks (checkpoints and datasets name their base
+    policy and adapter by it)."""
+    digest = hashlib.sha256()
+    with Path(path).open("rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()

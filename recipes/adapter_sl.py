@@ -29,9 +29,9 @@ from embodyrl.checkpoint import load_checkpoint, save_checkpoint
 from embodyrl.config_utils import dataclass_from_dict, to_plain
 from embodyrl.data import EmbodimentDataset
 from embodyrl.data.targets import GroupErrors, joint_target_key, normalised_loss
+from embodyrl.io import file_sha256
 from embodyrl.logging import RunLogger
 from embodyrl.modules.adapters import AdapterConfig, adapter_state, make_adapter
-from embodyrl.modules.adaptive_policy import file_sha256
 from embodyrl.provenance import git_commit
 
 LATEST, BEST = "latest.pt", "best.pt"

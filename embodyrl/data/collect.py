@@ -47,6 +47,7 @@ from embodyrl.data.dataset import (
 from embodyrl.data.grid import CollectionGrid, split_trajectories
 from embodyrl.envs import Go2EnvConfig
 from embodyrl.envs.description import ADAPTABLE_COLUMNS
+from embodyrl.io import file_sha256
 from embodyrl.keys import (
     BODY_DESCRIPTION,
     HISTORY,
@@ -54,7 +55,7 @@ from embodyrl.keys import (
     STEP_COUNT,
     embodiment_term,
 )
-from embodyrl.modules.adaptive_policy import file_sha256, load_adaptive_policy
+from embodyrl.modules.adaptive_policy import load_adaptive_policy
 from embodyrl.modules.loading import load_policy
 from embodyrl.modules.urma import split_actor
 from embodyrl.provenance import git_commit

@@ -15,7 +15,6 @@ they were, so PPO (``ClipPPOLoss``) can fine-tune the adapter through the frozen
 from __future__ import annotations
 
 import copy
-import hashlib
 from pathlib import Path
 
 import torch
@@ -26,6 +25,7 @@ from torchrl.modules import ProbabilisticActor
 
 from embodyrl.envs.body import Embodiment
 from embodyrl.envs.description import ADAPTABLE_COLUMNS, describe
+from embodyrl.io import file_sha256
 from embodyrl.keys import (
     ACTION,
     BODY_STATE,
@@ -40,15 +40,6 @@ from embodyrl.keys import (
 from embodyrl.modules.adapters import Adapter, go2_structure, load_adapter
 from embodyrl.modules.loading import load_policy
 from embodyrl.modules.urma import split_actor
-
-
-def file_sha256(path: str | Path) -> str:
-    """Hex SHA-256 of a file (checkpoints and datasets name their base policy by it)."""
-    digest = hashlib.sha256()
-    with Path(path).open("rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
 
 
 def canonical_joint_description() -> torch.Tensor:

@@ -10,8 +10,8 @@ from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 
 from embodyrl.checkpoint import save_checkpoint
+from embodyrl.io import file_sha256
 from embodyrl.modules.adapters import load_adapter
-from embodyrl.modules.adaptive_policy import file_sha256
 from tests.data.conftest import POLICY, ROOT
 
 _spec = importlib.util.spec_from_file_location("adapter_sl", ROOT / "recipes/adapter_sl.py")

@@ -10,8 +10,8 @@ from embodyrl.checkpoint import save_checkpoint
 from embodyrl.data import Collection, EmbodimentDataset
 from embodyrl.data.grid import CollectionGrid
 from embodyrl.envs.description import MASS_SCALE
+from embodyrl.io import file_sha256
 from embodyrl.modules.adapters import AdapterConfig, adapter_state, make_adapter
-from embodyrl.modules.adaptive_policy import file_sha256
 from tests.data.conftest import POLICY, tiny_config
 
 

@@ -9,8 +9,8 @@ from tensordict import TensorDict
 
 from embodyrl.adaptation import FEATURE_NAMES, HistoryWindow
 from embodyrl.data.dataset import CARD, DatasetStorage, EmbodimentDataset, row_shapes, write_json
+from embodyrl.io import file_sha256
 from embodyrl.keys import HISTORY, HISTORY_MASK
-from embodyrl.modules.adaptive_policy import file_sha256
 from embodyrl.tasks.factory import make_env
 from tests.data.conftest import POLICY
 

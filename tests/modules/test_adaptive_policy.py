@@ -12,12 +12,12 @@ from torchrl.objectives import ClipPPOLoss
 from embodyrl.adaptation import HistoryWindow
 from embodyrl.checkpoint import save_checkpoint
 from embodyrl.envs.description import ADAPTABLE_COLUMNS
+from embodyrl.io import file_sha256
 from embodyrl.keys import EST_BODY_DESCRIPTION, EST_JOINT_DESCRIPTION
 from embodyrl.modules import URMAConfig, make_urma_actor, make_urma_critic, split_actor
 from embodyrl.modules.adapters import AdapterConfig, adapter_state, make_adapter
 from embodyrl.modules.adaptive_policy import (
     canonical_joint_description,
-    file_sha256,
     load_adaptive_policy,
     make_adaptive_policy,
 )
