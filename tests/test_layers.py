@@ -23,9 +23,11 @@ RANKS = {
     "modules": 5,
     "tasks": 5,
     "adaptation": 5,
+    # data/ (dataset collection and storage) builds on tasks, modules and adaptation, and
+    # both consumers import it: training (the adapter's supervised loop) and eval.
+    "data": 5.5,
     "training": 6,
     "eval": 6,
-    "data": 6,
     "reports": 7,
 }
 
@@ -121,3 +123,12 @@ def test_lazy_relative_and_type_checking_imports_count():
     # embodyrl.eval, eval.periodic, eval.plots, reports.model_card
     assert len(violations("embodyrl.training.ppo", targets)) == 4
     assert violations("embodyrl.training.ppo", {"embodyrl.tasks.factory", "embodyrl.io"}) == []
+
+
+def test_data_sits_between_rank_5_and_the_trainers():
+    """training and eval may import data; data may import rank 5 but nothing above it."""
+    assert violations("embodyrl.training.adapter_sl", {"embodyrl.data.dataset"}) == []
+    assert violations("embodyrl.eval.rollout", {"embodyrl.data.dataset"}) == []
+    assert violations("embodyrl.data.collect", {"embodyrl.tasks.factory"}) == []
+    assert violations("embodyrl.data.collect", {"embodyrl.training.ppo"}) != []
+    assert violations("embodyrl.modules.urma", {"embodyrl.data.dataset"}) != []

@@ -1,8 +1,7 @@
-"""The adapter SL recipe on the smoke preset: logs and checkpoints, resume, early stopping,
-errors for a dataset that does not fit the run."""
+"""Adapter SL training (embodyrl.training.adapter_sl) on the recipe's smoke preset: logs and
+checkpoints, resume, early stopping, errors for a dataset or settings that do not fit."""
 
 import csv
-import importlib.util
 
 import pytest
 import torch
@@ -12,11 +11,8 @@ from omegaconf import OmegaConf
 from embodyrl.checkpoint import save_checkpoint
 from embodyrl.io import file_sha256
 from embodyrl.modules.adapters import load_adapter
+from embodyrl.training.adapter_sl import AdapterTrainConfig, train_adapter
 from tests.data.conftest import POLICY, ROOT
-
-_spec = importlib.util.spec_from_file_location("adapter_sl", ROOT / "recipes/adapter_sl.py")
-recipe = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(recipe)
 
 
 @pytest.fixture(autouse=True)
@@ -44,9 +40,7 @@ def rows(run_dir):
 def test_smoke_run_logs_group_rmse_and_keeps_a_loadable_best_checkpoint(
     tiny_dataset, tmp_path, representation
 ):
-    result = recipe.train_adapter(
-        cfg(tiny_dataset, f"adapter.representation={representation}"), tmp_path
-    )
+    result = train_adapter(cfg(tiny_dataset, f"adapter.representation={representation}"), tmp_path)
     assert result["stopped"] == "max_steps"
     logged = rows(tmp_path)
     assert [int(r["step"]) for r in logged] == [10, 20, 30]
@@ -61,17 +55,17 @@ def test_smoke_run_logs_group_rmse_and_keeps_a_loadable_best_checkpoint(
 
 
 def test_resume_continues_from_the_latest_checkpoint(tiny_dataset, tmp_path):
-    recipe.train_adapter(cfg(tiny_dataset, "train.max_steps=20"), tmp_path)
+    train_adapter(cfg(tiny_dataset, "train.max_steps=20"), tmp_path)
     first = torch.load(tmp_path / "latest.pt", weights_only=True)
     assert first["step"] == 20
-    result = recipe.train_adapter(cfg(tiny_dataset, "train.max_steps=30"), tmp_path)
+    result = train_adapter(cfg(tiny_dataset, "train.max_steps=30"), tmp_path)
     assert [int(r["step"]) for r in rows(tmp_path)] == [10, 20, 30]
     assert torch.load(tmp_path / "latest.pt", weights_only=True)["step"] == 30
     assert result["stopped"] == "max_steps"
 
 
 def test_early_stopping_when_validation_stops_improving(tiny_dataset, tmp_path):
-    result = recipe.train_adapter(
+    result = train_adapter(
         cfg(tiny_dataset, "train.lr=0.0", "train.patience=1", "train.max_steps=1000"), tmp_path
     )
     assert result["stopped"] == "early_stopping"
@@ -82,11 +76,31 @@ def test_dataset_mismatches_are_named(tiny_dataset, tmp_path):
     other = tmp_path / "other_policy.pt"
     save_checkpoint(other, {"actor": {}, "config": {}})
     with pytest.raises(ValueError, match="is not the policy dataset .* was collected with"):
-        recipe.train_adapter(cfg(tiny_dataset, f"base_policy={other}"), tmp_path / "a")
+        train_adapter(cfg(tiny_dataset, f"base_policy={other}"), tmp_path / "a")
     with pytest.raises(ValueError, match="adapter.latent_dim=5 but dataset .* 32-dim latents"):
-        recipe.train_adapter(
+        train_adapter(
             cfg(tiny_dataset, "adapter.representation=latent", "+adapter.latent_dim=5"),
             tmp_path / "b",
         )
     with pytest.raises(FileNotFoundError, match="does not exist"):
-        recipe.train_adapter(cfg(tmp_path / "nowhere"), tmp_path / "c")
+        train_adapter(cfg(tmp_path / "nowhere"), tmp_path / "c")
+
+
+@pytest.mark.parametrize(
+    ("field", "value", "match"),
+    [
+        ("batch_size", 0, r"train.batch_size must be an integer >= 1, got 0"),
+        ("eval_every", 2.5, r"train.eval_every must be an integer >= 1, got 2.5"),
+        ("max_minutes", 0, r"train.max_minutes must be > 0 or null, got 0"),
+        ("lr", -1.0, r"train.lr must be >= 0, got -1.0"),
+    ],
+)
+def test_bad_train_settings_are_named(field, value, match):
+    with pytest.raises(ValueError, match=match):
+        AdapterTrainConfig(**{field: value})
+
+
+def test_unknown_train_key_is_refused_before_any_work(tiny_dataset, tmp_path):
+    with pytest.raises(ValueError, match=r"unknown config keys \['max_step'\] in train"):
+        train_adapter(cfg(tiny_dataset, "+train.max_step=5"), tmp_path)
+    assert not (tmp_path / "metrics.csv").exists()

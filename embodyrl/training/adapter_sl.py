@@ -1,0 +1,205 @@
+"""Supervised training of an embodiment adapter on a collected dataset (``recipes/adapter_sl.py``).
+
+MSE on normalised targets (:mod:`embodyrl.data.targets`), validation RMSE per target group
+logged through :class:`embodyrl.logging.RunLogger` (CSV + W&B offline), ``best.pt`` kept at
+the best validation error, ``latest.pt`` at every validation (for resume), early stopping
+after ``train.patience`` validations without improvement, a tqdm bar. Checkpoints hold
+tensors and plain values only (``torch.load(weights_only=True)``);
+:func:`embodyrl.modules.adapters.load_adapter` reads them.
+
+The run config is the plain dict of ``configs/adapter_sl.yaml`` (``seed``, ``dataset``,
+``base_policy``, ``adapter``: an :class:`~embodyrl.modules.adapters.AdapterConfig`,
+``train``: an :class:`AdapterTrainConfig`, ``logging``); a checkpoint records it whole.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import torch
+from torchrl.checkpoint import GlobalRNGState
+from tqdm import tqdm
+
+from embodyrl.checkpoint import load_checkpoint, save_checkpoint
+from embodyrl.config_utils import dataclass_from_dict, to_plain
+from embodyrl.data import EmbodimentDataset
+from embodyrl.data.dataset import BODY_TARGET
+from embodyrl.data.targets import GroupErrors, joint_target_key, normalised_loss
+from embodyrl.io import file_sha256
+from embodyrl.logging import RunLogger
+from embodyrl.modules.adapters import Adapter, AdapterConfig, adapter_state, make_adapter
+from embodyrl.provenance import git_commit
+
+__all__ = ["BEST", "LATEST", "AdapterTrainConfig", "check_dataset", "train_adapter"]
+
+LATEST, BEST = "latest.pt", "best.pt"
+VAL_BATCH = 1024  # windows per validation batch (memory only)
+#: ``train`` fields a resumed run takes from the new command (how much longer to go).
+BUDGET = ("max_steps", "max_minutes")
+
+
+@dataclass
+class AdapterTrainConfig:
+    """The ``train:`` section of ``configs/adapter_sl.yaml``."""
+
+    batch_size: int = 128
+    lr: float = 1.0e-3
+    weight_decay: float = 0.0
+    max_grad_norm: float = 1.0
+    max_steps: int = 20000
+    max_minutes: float | None = None  # stop (and checkpoint) after this much wall-clock
+    eval_every: int = 250  # steps between validations (and checkpoints)
+    val_windows: int | None = 8192  # evenly spaced over the validation split; None: all
+    patience: int = 10  # validations without a new best before stopping
+    stats_windows: int = 16384  # training windows the target normalisers come from
+
+    def __post_init__(self) -> None:
+        for name in ("batch_size", "max_steps", "eval_every", "patience", "stats_windows"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise ValueError(f"train.{name} must be an integer >= 1, got {value!r}")
+        if self.val_windows is not None and int(self.val_windows) < 1:
+            raise ValueError(f"train.val_windows must be >= 1 or null, got {self.val_windows!r}")
+        if self.max_minutes is not None and not self.max_minutes > 0:
+            raise ValueError(f"train.max_minutes must be > 0 or null, got {self.max_minutes!r}")
+        for name in ("lr", "weight_decay"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"train.{name} must be >= 0, got {getattr(self, name)!r}")
+        if not self.max_grad_norm > 0:
+            raise ValueError(f"train.max_grad_norm must be > 0, got {self.max_grad_norm!r}")
+
+
+def check_dataset(cfg: dict, train: EmbodimentDataset, adapter_cfg: AdapterConfig) -> None:
+    """Errors that name the mismatch between the run's settings and the dataset."""
+    base = train.card["base_policy"]
+    if adapter_cfg.representation == "latent" and adapter_cfg.latent_dim != train.latent_dim:
+        raise ValueError(
+            f"adapter.latent_dim={adapter_cfg.latent_dim} but dataset {train.root} holds "
+            f"{train.latent_dim}-dim latents (base policy sha256 {base['sha256'][:12]})"
+        )
+    if cfg.get("base_policy"):
+        given = file_sha256(cfg["base_policy"])
+        if given != base["sha256"]:
+            raise ValueError(
+                f"base policy {cfg['base_policy']} (sha256 {given[:12]}) is not the policy "
+                f"dataset {train.root} was collected with ({base['path']}, sha256 "
+                f"{base['sha256'][:12]})"
+            )
+
+
+def set_normalisers(net: Adapter, train: EmbodimentDataset, windows: int, gen: torch.Generator):
+    """The adapter's target normalisers from ``windows`` random training rows."""
+    batch = train.sample(windows, 1, gen)
+    net.set_target_stats(batch.get(joint_target_key(net.cfg.representation)), batch[BODY_TARGET])
+
+
+def validate(net: Adapter, val: EmbodimentDataset, window: int, limit: int | None) -> dict:
+    """RMSE per target group over (``limit`` evenly spaced) validation windows."""
+    net.eval()
+    errors = GroupErrors(net)
+    for batch in val.iterate(VAL_BATCH, window, limit):
+        errors.add(batch)
+    net.train()
+    return errors.rmse()
+
+
+def _resumed_config(saved: dict, given: dict) -> dict:
+    """The run's own settings, except how much longer to go (``BUDGET``) from ``given``."""
+    budget = {k: given["train"][k] for k in BUDGET if k in given.get("train", {})}
+    return {**saved, "train": {**saved["train"], **budget}}
+
+
+def train_adapter(cfg: dict, run_dir: str | Path) -> dict:
+    """Train (or continue, when ``run_dir/latest.pt`` exists) and return the best metrics,
+    with ``stopped`` (``max_steps``, ``early_stopping`` or ``max_minutes``) and ``run_dir``."""
+    run_dir = Path(run_dir)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    resume = load_checkpoint(run_dir / LATEST) if (run_dir / LATEST).is_file() else None
+    cfg = _resumed_config(resume["config"], cfg) if resume is not None else dict(cfg)
+    t = dataclass_from_dict(AdapterTrainConfig, cfg["train"], "train")
+    train = EmbodimentDataset(cfg["dataset"], "train")
+    val = EmbodimentDataset(cfg["dataset"], "val")
+    adapter_cfg = dataclass_from_dict(
+        AdapterConfig, {"latent_dim": train.latent_dim, **cfg["adapter"]}, "adapter"
+    )
+    check_dataset(cfg, train, adapter_cfg)
+    net = make_adapter(adapter_cfg).module
+    optimizer = torch.optim.AdamW(net.parameters(), lr=t.lr, weight_decay=t.weight_decay)
+    gen = torch.Generator().manual_seed(int(cfg["seed"]))
+    torch.manual_seed(int(cfg["seed"]))
+    progress = {"step": 0, "best": float("inf"), "bad_evals": 0, "best_metrics": {}}
+    if resume is None:
+        set_normalisers(net, train, t.stats_windows, gen)
+    else:
+        net.load_state_dict(resume["adapter"])
+        optimizer.load_state_dict(resume["optimizer"])
+        gen.set_state(resume["generator"])
+        GlobalRNGState().load_state_dict(resume["rng"])
+        progress.update({k: resume[k] for k in ("step", "best", "bad_evals")})
+        progress["best_metrics"] = resume.get("best_metrics", {})
+    cfg["adapter"] = to_plain(dataclasses.asdict(adapter_cfg))
+    cfg["train"] = dataclasses.asdict(t)
+    commits = sorted(set((resume or {}).get("commits", [])) | {git_commit()})
+    provenance = {
+        "config": cfg,
+        "dataset": {"path": str(cfg["dataset"]), "counts": train.card["counts"]},
+        "features": train.card.get("features", {}),
+        "base_policy": train.card["base_policy"],
+        "commits": commits,
+    }
+
+    def save(path: Path, metrics: dict) -> None:
+        rng = {"generator": gen.get_state(), "rng": GlobalRNGState().state_dict()}
+        state = {**adapter_state(net), "optimizer": optimizer.state_dict(), **rng}
+        save_checkpoint(path, {**state, **progress, "metrics": metrics, **provenance})
+
+    log = cfg["logging"]
+    logger = RunLogger(
+        run_dir,
+        cfg,
+        project=log["project"],
+        wandb_mode=log["wandb_mode"],
+        resume=resume is not None,
+    )
+    deadline = time.time() + 60 * t.max_minutes if t.max_minutes else None
+    stopped = "max_steps"
+    try:
+        with tqdm(total=t.max_steps, initial=progress["step"], unit="step") as bar:
+            while progress["step"] < t.max_steps:
+                loss = normalised_loss(net, train.sample(t.batch_size, adapter_cfg.window, gen))
+                optimizer.zero_grad(set_to_none=True)
+                loss.backward()
+                torch.nn.utils.clip_grad_norm_(net.parameters(), t.max_grad_norm)
+                optimizer.step()
+                progress["step"] += 1
+                step, best = progress["step"], progress["best"]
+                bar.update(1)
+                bar.set_postfix(loss=f"{loss.item():.4f}", best=f"{best:.4f}", refresh=False)
+                out_of_time = deadline is not None and time.time() > deadline
+                if step % t.eval_every and step < t.max_steps and not out_of_time:
+                    continue
+                rmse = validate(net, val, adapter_cfg.window, t.val_windows)
+                metrics = {
+                    "train/loss": loss.item(),
+                    **{f"val/rmse_{k}": v for k, v in rmse.items()},
+                }
+                if rmse["all_norm"] < best:
+                    progress.update(best=rmse["all_norm"], bad_evals=0)
+                    progress["best_metrics"] = dict(metrics, step=step)
+                    save(run_dir / BEST, metrics)
+                else:
+                    progress["bad_evals"] += 1
+                logger.log({**metrics, "val/best_rmse_all_norm": progress["best"]}, step)
+                save(run_dir / LATEST, metrics)
+                if progress["bad_evals"] >= t.patience:
+                    stopped = "early_stopping"
+                    break
+                if out_of_time:
+                    stopped = "max_minutes"
+                    break
+    finally:
+        logger.close()
+    return {**progress["best_metrics"], "stopped": stopped, "run_dir": str(run_dir)}
