@@ -1,6 +1,9 @@
-"""Policy and value networks."""
+"""Policy and value networks, the embodiment adapters and the adaptive policy."""
 
+from embodyrl.modules.adapters import AdapterConfig, adapter_state, load_adapter, make_adapter
+from embodyrl.modules.adaptive_policy import load_adaptive_policy, make_adaptive_policy
 from embodyrl.modules.layers import count_parameters, mlp, orthogonal_linear
+from embodyrl.modules.loading import load_policy
 from embodyrl.modules.urma import (
     ACTOR_CORE_IN_KEYS,
     BODY_DESCRIPTION_KEY,
@@ -22,6 +25,7 @@ from embodyrl.modules.urma import (
 
 __all__ = [
     "ACTOR_CORE_IN_KEYS",
+    "AdapterConfig",
     "BODY_DESCRIPTION_KEY",
     "CRITIC_IN_KEYS",
     "JOINT_DESCRIPTION_KEY",
@@ -31,8 +35,14 @@ __all__ = [
     "URMAActorCore",
     "URMAConfig",
     "URMACritic",
+    "adapter_state",
     "count_parameters",
+    "load_adapter",
+    "load_adaptive_policy",
+    "load_policy",
     "make_actor_core",
+    "make_adaptive_policy",
+    "make_adapter",
     "make_description_encoder",
     "make_latent_actor",
     "make_urma_actor",

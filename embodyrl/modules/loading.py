@@ -8,7 +8,7 @@ from torchrl.modules import ProbabilisticActor
 
 from embodyrl.checkpoint import load_checkpoint
 from embodyrl.config_utils import dataclass_from_dict
-from embodyrl.modules import URMAConfig, make_urma_actor
+from embodyrl.modules.urma import URMAConfig, make_urma_actor
 
 
 def load_policy(
