@@ -38,13 +38,19 @@ def groups(representation: str) -> dict[str, slice]:
     return {LATENT_TARGET: slice(None)}
 
 
-def normalised_loss(adapter: Adapter, batch: TensorDictBase) -> torch.Tensor:
-    """MSE on normalised targets: mean over joint channels + mean over the body channel."""
+def normalised_errors(adapter: Adapter, batch: TensorDictBase) -> tuple[torch.Tensor, torch.Tensor]:
+    """The adapter's errors in normalised target units: per joint [B, J, P], body [B, 1]."""
     joint, body = targets(batch, adapter.cfg.representation)
     pred_joint, pred_body = adapter.normalised(batch.get(HISTORY), batch.get(HISTORY_MASK))
     joint_n = (joint - adapter.joint_mean) / adapter.joint_std
     body_n = (body - adapter.body_mean) / adapter.body_std
-    return (pred_joint - joint_n).pow(2).mean() + (pred_body - body_n).pow(2).mean()
+    return pred_joint - joint_n, pred_body - body_n
+
+
+def normalised_loss(adapter: Adapter, batch: TensorDictBase) -> torch.Tensor:
+    """MSE on normalised targets: mean over joint channels + mean over the body channel."""
+    err_joint, err_body = normalised_errors(adapter, batch)
+    return err_joint.pow(2).mean() + err_body.pow(2).mean()
 
 
 class GroupErrors:
@@ -63,10 +69,7 @@ class GroupErrors:
     @torch.no_grad()
     def add(self, batch: TensorDictBase) -> None:
         a = self.adapter
-        joint, body = targets(batch, a.cfg.representation)
-        pred_joint, pred_body = a.normalised(batch.get(HISTORY), batch.get(HISTORY_MASK))
-        err_joint_n = pred_joint - (joint - a.joint_mean) / a.joint_std
-        err_body_n = pred_body - (body - a.body_mean) / a.body_std
+        err_joint_n, err_body_n = normalised_errors(a, batch)
         for name, cols in self.groups.items():
             self._add(f"{name}_norm", err_joint_n[..., cols])
             self._add(name, (err_joint_n * a.joint_std)[..., cols])
