@@ -28,11 +28,10 @@ DEFAULT_BAND = EvaluationBand()
 
 
 def as_conditions(entries: Sequence[Condition | str | Mapping[str, Any]]) -> list[Condition]:
-    """Conditions, names, set names and inline mappings -> conditions."""
-    out: list[Condition] = []
-    for entry in entries:
-        out.extend([entry] if isinstance(entry, Condition) else resolve_conditions([entry]))
-    return out
+    """Conditions, names, set names and inline mappings -> conditions, in order, each once
+    (two sets that both list a condition evaluate it once)."""
+    plain = [e.as_config() if isinstance(e, Condition) else e for e in entries]
+    return resolve_conditions(plain)
 
 
 def group_by_command(conditions: Sequence[Condition]) -> list[list[Condition]]:

@@ -6,7 +6,7 @@ from __future__ import annotations
 import pytest
 import torch
 
-from embodyrl.eval.conditions import evaluate_conditions, group_by_command
+from embodyrl.eval.conditions import as_conditions, evaluate_conditions, group_by_command
 from embodyrl.eval.descriptions import probe_policy
 from embodyrl.eval.locomotion import evaluate_trials
 from embodyrl.eval.rollout import run_trials
@@ -100,7 +100,10 @@ def test_oracle_and_no_adaptation_meet_the_same_trials(policy):
 
 
 def test_conditions_that_share_a_command_share_a_batch():
-    conds = resolve_conditions(["hardware", "nominal_lateral", "locked_legs"])
+    assert [c.name for c in as_conditions(["hardware", "nominal_commands"])].count(
+        "nominal_forward"
+    ) == 1  # listed by both sets, evaluated once
+    conds = as_conditions(["hardware", "nominal_lateral", "locked_legs"])
     groups = group_by_command(conds)
     assert [len(g) for g in groups] == [9, 1]
     assert [c.name for c in groups[1]] == ["nominal_lateral"]
