@@ -109,7 +109,13 @@ def main(cfg: DictConfig) -> None:
         print(f"video: {path}")
     if cfg.export_dir:
         card = export_run(
-            cfg.checkpoint, out_dir, results, verdicts, cfg.notes, videos, protocol=protocol
+            cfg.checkpoint,
+            out_dir,
+            results,
+            verdicts,
+            notes=cfg.notes,
+            videos=videos,
+            protocol=protocol,
         )
         print(f"model card: {card}")
     else:

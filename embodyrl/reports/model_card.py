@@ -16,6 +16,7 @@ from typing import Any
 
 import yaml
 
+from embodyrl.checkpoint import load_checkpoint
 from embodyrl.eval.plots import plot_learning_curves
 from embodyrl.io import atomic_write
 from embodyrl.provenance import git_commit, lineage
@@ -93,9 +94,7 @@ def render_card(out_dir: str | Path, state: Mapping[str, Any] | None = None) -> 
     ``state`` (default: ``out_dir/policy.pt``). Returns the card's path."""
     out = Path(out_dir)
     if state is None:
-        import torch
-
-        state = torch.load(out / "policy.pt", map_location="cpu", weights_only=False)
+        state = load_checkpoint(out / "policy.pt")
     evaluation = json.loads((out / "eval.json").read_text())
     protocol = evaluation.get("protocol") or {}
     c = state["counters"]
@@ -166,18 +165,15 @@ def export_run(
     out_dir: str | Path,
     results: Mapping[str, Any],
     verdicts: Mapping[str, Any],
-    notes: str = "",
-    videos: Sequence[str | Path] = (),
-    protocol: Mapping[str, Any] | None = None,
+    **details: Any,
 ) -> Path:
     """Copy the checkpoint (unless it already is ``out_dir/policy.pt``), its metrics CSV and
-    a learning-curve PNG to ``out_dir``, write ``eval.json`` and render ``MODEL_CARD.md``.
+    a learning-curve PNG to ``out_dir``, write ``eval.json`` (``details``: the keywords of
+    :func:`write_evaluation`: notes, videos, protocol) and render ``MODEL_CARD.md``.
     Returns the card's path."""
-    import torch
-
     checkpoint, out = Path(checkpoint), Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    state: dict[str, Any] = torch.load(checkpoint, map_location="cpu", weights_only=False)
+    state = load_checkpoint(checkpoint)
     if checkpoint.resolve() != (out / "policy.pt").resolve():
         shutil.copyfile(checkpoint, out / "policy.pt")
         run_dir = Path(state.get("run_dir", checkpoint.parent.parent))
@@ -191,7 +187,7 @@ def export_run(
                 plot_learning_curves(
                     metrics_csv, out / "learning_curve.png", y_keys=keys, title=out.name
                 )
-    write_evaluation(out, results, verdicts, notes=notes, videos=videos, protocol=protocol)
+    write_evaluation(out, results, verdicts, **details)
     return render_card(out, state)
 
 

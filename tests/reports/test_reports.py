@@ -8,6 +8,7 @@ import json
 import pytest
 import torch
 
+from embodyrl.checkpoint import CheckpointError
 from embodyrl.reports.model_card import render_card, write_evaluation
 from embodyrl.reports.results_doc import update_document
 from embodyrl.reports.tables import comparison_table, criteria_lines, detail_table, survival_cell
@@ -113,3 +114,18 @@ def test_only_the_marked_sections_of_a_document_are_regenerated(tmp_path):
     ):
         update_document(doc, [art, other])
     assert update_document(doc, []) == [] and doc.read_text() == text  # others left alone
+
+
+class Payload:
+    """Pickles to a call of ``exit``: a checkpoint that would run code when fully unpickled."""
+
+    def __reduce__(self):
+        return (exit, (3,))
+
+
+def test_the_card_refuses_a_policy_that_would_run_code(tmp_path):
+    state = fake_artifact(tmp_path)
+    torch.save({**state, "payload": Payload()}, tmp_path / "policy.pt")
+    with pytest.raises(CheckpointError, match=r"refusing to load checkpoint .*policy\.pt"):
+        render_card(tmp_path)
+    assert not (tmp_path / "MODEL_CARD.md").exists()
