@@ -9,6 +9,7 @@ from torchrl.envs import Compose, RewardSum, TransformedEnv
 
 from embodyrl.config_utils import dataclass_from_dict, to_plain
 from embodyrl.envs import Go2Env, Go2EnvConfig
+from embodyrl.keys import EPISODE_REWARD, REWARD
 
 
 def make_env(
@@ -33,5 +34,5 @@ def make_env(
         from embodyrl.embodiment import EmbodimentRandomization
 
         transforms.append(EmbodimentRandomization(**randomization, seed=seed))
-    transforms.append(RewardSum(in_keys=["reward"], out_keys=["episode_reward"]))
+    transforms.append(RewardSum(in_keys=[REWARD], out_keys=[EPISODE_REWARD]))
     return TransformedEnv(base, Compose(*transforms))
