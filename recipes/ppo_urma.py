@@ -32,6 +32,11 @@ def _resumed_dir(resume: str | None, default: str) -> str:
     return str(run_dir_for_resume(resume)) if resume and Path(resume).is_file() else default
 
 
+#: Added to the training seed for the evaluator's envs: evaluation draws its trials, sensor
+#: noise and commands from a stream of its own, never the one training draws from (the old
+#: in-trainer evaluator's offset).
+EVAL_SEED_OFFSET = 10_000
+
 OmegaConf.register_new_resolver("resumed_dir", _resumed_dir, replace=True)
 OmegaConf.register_new_resolver(
     "unless_resume", lambda resume, value: None if resume else value, replace=True
@@ -48,7 +53,7 @@ def main(cfg: DictConfig) -> None:
     else:
         run_dir = Path(HydraConfig.get().runtime.output_dir)
     # Built before the trainer: a bad eval config fails before the first env step.
-    evaluator = PeriodicEvaluator(cfg["eval"], cfg["env"], cfg["seed"])
+    evaluator = PeriodicEvaluator(cfg["eval"], cfg["env"], cfg["seed"] + EVAL_SEED_OFFSET)
     trainer = PPOTrainer(cfg, run_dir, evaluator)
     metrics = trainer.train()
     print(f"run dir: {run_dir}")
