@@ -6,6 +6,12 @@ commands (``eval/<metric>``) and of each of ``conditions`` (``eval/<condition>/<
 under the evaluation band; with ``video`` it also renders one trial of ``video_condition``.
 Each evaluation rebuilds its envs from the same seed, so every iteration meets the same
 trials and the curves compare like with like.
+
+``descriptions: [true, nominal]`` also runs every condition with the canonical Go2's
+description (the paper's *No Adaptation*), on the same trials, logged as
+``eval/no_adaptation/<metric>`` and ``eval/<condition>/no_adaptation/<metric>``: the curves
+then show the Oracle - No Adaptation gap, i.e. how much the policy uses its description.
+The default ``[true]`` evaluates the Oracle only.
 """
 
 from __future__ import annotations
@@ -19,7 +25,7 @@ from tensordict.nn import TensorDictModuleBase
 
 from embodyrl.config_utils import to_plain
 from embodyrl.eval.conditions import DEFAULT_BAND, evaluate_conditions
-from embodyrl.eval.descriptions import TRUE
+from embodyrl.eval.descriptions import NOMINAL, TRUE
 from embodyrl.eval.video import playback_fps, record_episode
 from embodyrl.tasks.condition_env import make_condition_env
 from embodyrl.tasks.conditions import Condition, resolve_conditions
@@ -33,10 +39,25 @@ DEFAULTS: dict[str, Any] = {
     "video": False,
     "video_condition": None,
     "video_steps": 250,
+    "descriptions": [True],
 }
 BASELINE = "nominal"  # the condition logged without a prefix: intact robot, random commands
 
+#: Description probe -> the metric-name segment after the condition ("" for the Oracle).
+PROBE_SEGMENTS = {TRUE: "", NOMINAL: "no_adaptation/"}
+
 Videos = dict[str, tuple[np.ndarray, int]]
+
+
+def _descriptions(value: Any) -> list[str]:
+    """``eval.descriptions`` checked: a non-empty list of distinct entries of true / nominal."""
+    allowed = "a non-empty list of distinct entries of [true, nominal]"
+    if not isinstance(value, list | tuple) or not value:
+        raise ValueError(f"eval.descriptions={value!r} is not allowed: use {allowed}")
+    names = [TRUE if v is True else v for v in value]
+    if any(n not in PROBE_SEGMENTS for n in names) or len(set(names)) != len(names):
+        raise ValueError(f"eval.descriptions={value!r} is not allowed: use {allowed}")
+    return names
 
 
 def _integer(key: str, value: Any, low: int, allow_none: bool = False) -> int | None:
@@ -70,6 +91,7 @@ class PeriodicEvaluator:
         if not isinstance(cfg["video"], bool):
             raise ValueError(f"eval.video={cfg['video']!r} is not allowed: use true or false")
         self.video = cfg["video"]
+        self.descriptions = _descriptions(cfg["descriptions"])
         self.conditions = self._resolve("conditions", [BASELINE, *(cfg["conditions"] or [])])
         video_condition = cfg["video_condition"] or BASELINE
         self.video_condition = self._resolve("video_condition", [video_condition])[0]
@@ -99,13 +121,16 @@ class PeriodicEvaluator:
             seed=self.seed,
             env_cfg=self.env_cfg,
             num_steps=self.steps,
+            descriptions=self.descriptions,
         )
         metrics = {}
         for name, by_description in results.items():
-            prefix = "eval/" if name == BASELINE else f"eval/{name}/"
-            for key, value in by_description[TRUE].items():
-                if value is not None:
-                    metrics[prefix + key] = float(value)
+            condition = "eval/" if name == BASELINE else f"eval/{name}/"
+            for description, summary in by_description.items():
+                prefix = condition + PROBE_SEGMENTS[description]
+                for key, value in summary.items():
+                    if value is not None:
+                        metrics[prefix + key] = float(value)
         return metrics, self._videos(policy, iteration)
 
     def _videos(self, policy: TensorDictModuleBase, iteration: int) -> Videos:
@@ -122,4 +147,4 @@ class PeriodicEvaluator:
         return {"eval_video": (frames, playback_fps(env, every=2))}
 
 
-__all__ = ["DEFAULTS", "PeriodicEvaluator"]
+__all__ = ["DEFAULTS", "PROBE_SEGMENTS", "PeriodicEvaluator"]

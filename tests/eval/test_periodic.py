@@ -1,5 +1,6 @@
 """PeriodicEvaluator (the trainer's evaluator): config checked up front, metrics named
-eval/<metric> and eval/<condition>/<metric>, nothing when not due, videos or a warning."""
+eval/<metric> and eval/<condition>/<metric> (+ .../no_adaptation/<metric> when asked), nothing
+when not due, videos or a warning."""
 
 from __future__ import annotations
 
@@ -7,6 +8,7 @@ import pytest
 import torch
 
 from embodyrl.eval import video as video_mod
+from embodyrl.eval.conditions import evaluate_conditions
 from embodyrl.eval.periodic import PeriodicEvaluator
 from embodyrl.modules import URMAConfig, make_urma_actor
 from tests.eval.test_video import FakeRenderer
@@ -33,6 +35,10 @@ def policy():
         ({"video": "yes"}, r"eval.video='yes' is not allowed"),
         ({"video_condition": "mars"}, r"eval.video_condition=\['mars'\]"),
         ({"eval_every": 3}, r"unknown eval keys \['eval_every'\] \(eval_every=3\); allowed"),
+        ({"descriptions": ["fr_leg_0.3"]}, r"eval.descriptions=\['fr_leg_0.3'\] is not allowed"),
+        ({"descriptions": []}, r"eval.descriptions=\[\] is not allowed: use a non-empty list"),
+        ({"descriptions": "nominal"}, r"eval.descriptions='nominal' is not allowed"),
+        ({"descriptions": [True, "true"]}, r"distinct entries of \[true, nominal\]"),
     ],
 )
 def test_bad_config_fails_in_the_constructor(override, message):
@@ -68,3 +74,24 @@ def test_a_video_or_a_warning(monkeypatch):
     monkeypatch.setattr(video_mod.mujoco, "Renderer", no_context)
     with pytest.warns(UserWarning, match="no evaluation video at iteration 2"):
         assert evaluator(policy(), 2)[1] == {}
+
+
+def test_no_adaptation_is_logged_beside_the_oracle_on_the_same_trials():
+    oracle_only, _ = PeriodicEvaluator(QUICK, None, seed=0)(policy(), 2)
+    both = PeriodicEvaluator({**QUICK, "descriptions": [True, "nominal"]}, None, seed=0)
+    metrics, _ = both(policy(), 2)
+    assert {k: metrics[k] for k in oracle_only} == oracle_only  # names and values unchanged
+    added = set(metrics) - set(oracle_only)
+    assert added == {
+        k.replace("eval/", "eval/no_adaptation/", 1)
+        if k.count("/") == 1
+        else k.replace("eval/payload_5kg/", "eval/payload_5kg/no_adaptation/", 1)
+        for k in oracle_only
+    }
+    # the same trials as a direct No Adaptation run, and not the Oracle's numbers
+    direct = evaluate_conditions(
+        policy(), ["payload_5kg"], trials=2, seed=0, num_steps=4, descriptions=["nominal"]
+    )["payload_5kg"]["nominal"]
+    assert metrics["eval/payload_5kg/no_adaptation/return"] == pytest.approx(direct["return"])
+    assert metrics["eval/payload_5kg/no_adaptation/return"] != metrics["eval/payload_5kg/return"]
+    assert metrics["eval/no_adaptation/trials"] == 2.0
