@@ -5,6 +5,8 @@ python recipes/evaluate_locomotion.py checkpoint=... export_dir=artifacts/ppo_ur
 python recipes/evaluate_locomotion.py checkpoint=... videos=[fr_leg_0.3]   # + a GIF each
 python recipes/evaluate_locomotion.py checkpoint=... descriptions=[true,nominal,fr_leg_0.3] \
     'eval_conditions=[{name: rl_locked, joint_limit_scale: {RL: 0.0}, command: {vx: 0.4}}]'
+python recipes/evaluate_locomotion.py checkpoint=<policy> adapter=<adapter>/best.pt \
+    eval_conditions=[hardware]       # + the adaptive policy's row and its estimate errors
 
 Every result is written to ``<run dir>/eval_partial.json`` as soon as it is ready, so an
 interrupted run keeps what it measured.
@@ -30,21 +32,32 @@ from embodyrl.eval.conditions import (
     evaluate_conditions,
     record_condition_videos,
 )
-from embodyrl.eval.descriptions import LABELS, description_name
+from embodyrl.eval.descriptions import ADAPTIVE, LABELS, description_name
+from embodyrl.eval.estimates import load_adaptive_probe
 from embodyrl.eval.metrics import FailureRule
 from embodyrl.modules.loading import load_policy
 from embodyrl.provenance import git_commit
 from embodyrl.reports.model_card import export_run, write_evaluation
-from embodyrl.reports.tables import comparison_table, criteria_lines, survival_cell
+from embodyrl.reports.tables import (
+    comparison_table,
+    criteria_lines,
+    estimate_table,
+    survival_cell,
+)
 from embodyrl.tasks.band import EvaluationBand
 
 
 def _headline(condition: str, description: str, s: dict) -> str:
-    return (
+    line = (
         f"{condition:>16} {LABELS.get(description, description):>13}: survival "
         f"{survival_cell(s)}, fell {s['fell']:.2f}, overspeed {s['overspeed']:.2f}, distance "
         f"{s['distance_m']:.2f}/{s['commanded_distance_m']:.1f} m, return {s['return']:.1f}"
     )
+    if "trunk_mass_abs_error_kg" in s:
+        line += f", trunk mass abs. error {s['trunk_mass_abs_error_kg']:.2f} kg"
+    if "estimate_rmse" in s:
+        line += f", joint estimate RMSE {s['estimate_rmse']:.4f}"
+    return line
 
 
 @hydra.main(config_path="../configs", config_name="evaluate_locomotion", version_base="1.3")
@@ -55,6 +68,10 @@ def main(cfg: DictConfig) -> None:
     rule = dataclass_from_dict(FailureRule, cfg.failure, "failure")
     conditions = as_conditions(to_plain(cfg.eval_conditions))
     descriptions = [description_name(d) for d in to_plain(cfg.descriptions)]
+    adaptive = None
+    if cfg.adapter:
+        adaptive, states = load_adaptive_probe(cfg.checkpoint, cfg.adapter, env_cfg)
+        descriptions += [] if ADAPTIVE in descriptions else [ADAPTIVE]
     run_dir = Path(HydraConfig.get().runtime.output_dir)
     out_dir = Path(cfg.export_dir) if cfg.export_dir else run_dir
     protocol = {
@@ -69,6 +86,13 @@ def main(cfg: DictConfig) -> None:
         "failure": dataclasses.asdict(rule),
         "conditions": {c.name: c.as_config() for c in conditions},
     }
+    if adaptive is not None:
+        protocol["adapter"] = {
+            "checkpoint": str(cfg.adapter),
+            "checkpoint_md5": hashlib.md5(Path(cfg.adapter).read_bytes()).hexdigest(),
+            "config": states["adapter"]["adapter_config"],
+            "features": states["adapter"].get("features"),
+        }
     partial: dict = {}
 
     def save_partial(condition: str, description: str, summary: dict) -> None:
@@ -87,10 +111,12 @@ def main(cfg: DictConfig) -> None:
         band=band,
         rule=rule,
         on_result=save_partial,
+        adaptive=adaptive,
     )
     protocol["episode_s"] = next(iter(next(iter(results.values())).values()))["episode_s"]
     verdicts = check_criteria(results, to_plain(cfg.criteria))
     print("\n".join(comparison_table(results)))
+    print("\n".join(estimate_table(results)))
     print("\n".join(criteria_lines(verdicts)))
     try:
         videos = record_condition_videos(

@@ -15,6 +15,7 @@ from typing import Any
 from tensordict.nn import TensorDictModuleBase
 
 from embodyrl.eval.descriptions import TRUE, description_name, probe_policy
+from embodyrl.eval.estimates import ADAPTIVE, AdaptiveProbe, estimate_metrics, summarize_estimates
 from embodyrl.eval.locomotion import evaluate_trials
 from embodyrl.eval.metrics import FailureRule, summarize
 from embodyrl.eval.rollout import base_go2
@@ -54,25 +55,45 @@ def evaluate_conditions(
     band: EvaluationBand | None = DEFAULT_BAND,
     rule: FailureRule | None = None,
     on_result: ResultCallback | None = None,
+    adaptive: AdaptiveProbe | None = None,
 ) -> dict[str, dict[str, dict[str, Any]]]:
     """``{condition: {description: summary}}`` for every condition and description probe.
 
     ``conditions`` are :class:`Condition` objects, names, set names or inline mappings;
     ``band=None`` starts every trial clean (nominal pose, no nuisance draws, no sensor
     noise). ``on_result(condition, description, summary)`` is called as each result is
-    ready (to save partial runs).
+    ready (to save partial runs). The description ``adaptive`` runs ``adaptive`` (an
+    :class:`~embodyrl.eval.estimates.AdaptiveProbe`) instead of ``policy``, on the same trials,
+    and adds its estimate errors to the summary (:func:`~embodyrl.eval.estimates.
+    summarize_estimates`).
     """
     conds = as_conditions(conditions)
     names = [description_name(d) for d in descriptions]
+    if ADAPTIVE in names and adaptive is None:
+        raise ValueError(
+            f"description {ADAPTIVE!r} needs an adaptive policy (the recipe's adapter=<checkpoint>)"
+        )
     results: dict[str, dict[str, dict[str, Any]]] = {c.name: {} for c in conds}
     for group in group_by_command(conds):
         for name in names:
             env = make_condition_env(group, trials, seed, env_cfg, band)
-            per_trial = evaluate_trials(env, probe_policy(policy, name, env_cfg), num_steps, rule)
+            if name == ADAPTIVE:
+                env.append_transform(adaptive.window())
+                fed, keep = adaptive.fed(), adaptive.keys
+            else:
+                fed, keep = probe_policy(policy, name, env_cfg), ()
+            per_trial = evaluate_trials(env, fed, num_steps, rule, keep=keep)
+            if keep:
+                per_trial = per_trial.update(
+                    estimate_metrics(per_trial.pop("kept"), per_trial["fail_step"])
+                )
             dt = base_go2(env).dt
             env.close()
             for i, cond in enumerate(group):
-                summary = summarize(per_trial[i * trials : (i + 1) * trials], dt)
+                rows = per_trial[i * trials : (i + 1) * trials]
+                summary = summarize(rows, dt)
+                if keep:
+                    summary.update(summarize_estimates(rows))
                 results[cond.name][name] = summary
                 if on_result is not None:
                     on_result(cond.name, name, summary)

@@ -19,7 +19,9 @@ from embodyrl.tasks.condition_env import make_condition_env
 from embodyrl.tasks.conditions import resolve_conditions
 
 TRUE, NOMINAL = "true", "nominal"
-LABELS = {TRUE: "Oracle", NOMINAL: "No Adaptation"}
+ADAPTIVE = "adaptive"
+"""The adaptive policy's row (:mod:`embodyrl.eval.estimates`): its own estimate, no source."""
+LABELS = {TRUE: "Oracle", NOMINAL: "No Adaptation", ADAPTIVE: "Adaptive"}
 
 
 def description_name(value: Any) -> str:
@@ -54,4 +56,4 @@ def probe_policy(
     return TensorDictSequential(source, policy)
 
 
-__all__ = ["LABELS", "NOMINAL", "TRUE", "description_name", "probe_policy"]
+__all__ = ["ADAPTIVE", "LABELS", "NOMINAL", "TRUE", "description_name", "probe_policy"]

@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
-from tensordict import TensorDict
+from tensordict import NestedKey, TensorDict
 from tensordict.nn import TensorDictModuleBase
 from torchrl.envs import EnvBase
 from torchrl.envs.utils import ExplorationType
@@ -31,23 +32,24 @@ def evaluate_trials(
     num_steps: int | None = None,
     rule: FailureRule | None = None,
     exploration: ExplorationType = ExplorationType.DETERMINISTIC,
+    keep: Sequence[NestedKey] = (),
 ) -> TensorDict:
-    """Per-trial metrics [N] (:func:`~embodyrl.eval.metrics.trial_metrics`), one trial per env."""
+    """Per-trial metrics [N] (:func:`~embodyrl.eval.metrics.trial_metrics`), one trial per env;
+    with ``keep``, also ``"kept"`` [N, T]: those keys of every step, for metrics of their own."""
     go2 = base_go2(env)
-    traj = run_trials(env, policy, episode_steps(env, num_steps), exploration=exploration)
-    return trial_metrics(traj, go2.dt, go2.cfg.rewards, rule)
+    steps = episode_steps(env, num_steps)
+    traj = run_trials(env, policy, steps, exploration=exploration, keep=keep)
+    per_trial = trial_metrics(traj, go2.dt, go2.cfg.rewards, rule)
+    if keep:
+        per_trial["kept"] = traj["steps"].select(*keep)
+    return per_trial
 
 
-def evaluate_policy(
-    env: EnvBase,
-    policy: TensorDictModuleBase,
-    num_steps: int | None = None,
-    rule: FailureRule | None = None,
-    exploration: ExplorationType = ExplorationType.DETERMINISTIC,
-) -> dict[str, Any]:
+def evaluate_policy(env: EnvBase, policy: TensorDictModuleBase, **options: Any) -> dict[str, Any]:
     """Summary over all envs of ``env`` (each one trial) of ``policy``'s first episode: see
-    :func:`~embodyrl.eval.metrics.summarize` and docs/evaluation.md for every number."""
-    per_trial = evaluate_trials(env, policy, num_steps, rule, exploration)
+    :func:`~embodyrl.eval.metrics.summarize` and docs/evaluation.md for every number.
+    ``options``: those of :func:`evaluate_trials` (num_steps, rule, exploration)."""
+    per_trial = evaluate_trials(env, policy, **options)
     return summarize(per_trial, base_go2(env).dt)
 
 

@@ -128,6 +128,7 @@ def trial_metrics(
     up_to_failure = (idx <= fail_step.unsqueeze(1)).unsqueeze(-1)
     out = {
         "failed": failed,
+        "fail_step": fail_step,
         "fell": at_failure(fell),
         "overspeed": at_failure(over),
         "blowup": at_failure(blowup),

@@ -9,8 +9,10 @@ thousand steps fit in memory.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import torch
-from tensordict import TensorDict, TensorDictBase
+from tensordict import NestedKey, TensorDict, TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 from torchrl.collectors import Collector
 from torchrl.data import Composite, Unbounded
@@ -95,11 +97,13 @@ def run_trials(
     *,
     chunk: int = 50,
     exploration: ExplorationType = ExplorationType.DETERMINISTIC,
+    keep: Sequence[NestedKey] = (),
 ) -> TensorDict:
     """Run ``policy`` on every env of ``env`` from a reset for ``num_steps`` control steps.
 
     Returns a TensorDict [N] with ``"steps"`` [N, num_steps] (the :data:`TRAJECTORY_KEYS` of
-    every step) and ``"start"`` [N] (the truth right after the first reset). Envs that end
+    every step, plus the ``keep`` keys) and ``"start"`` [N] (the truth right after the first
+    reset). Envs that end
     their episode are auto-reset by the collector; callers read the first episode only.
     """
     if num_steps < 1:
@@ -120,7 +124,7 @@ def run_trials(
         for batch in collector:
             if start is None:  # the root of the first step is the state after the reset
                 start = batch[:, 0].get(PROBE).clone()
-            parts.append(batch.select(*TRAJECTORY_KEYS).clone())
+            parts.append(batch.select(*TRAJECTORY_KEYS, *keep).clone())
     finally:
         collector.shutdown()
     steps = torch.cat(parts, dim=1)[:, :num_steps]

@@ -24,6 +24,7 @@ from embodyrl.reports.tables import (
     comparison_table,
     criteria_lines,
     detail_table,
+    estimate_table,
     failed_criteria,
     protocol_line,
 )
@@ -69,6 +70,9 @@ def evaluation_lines(evaluation: Mapping[str, Any]) -> list[str]:
     )
     command = (evaluation.get("protocol") or {}).get("command")
     reproduce = ["", "Reproduce:", "", f"```\n{command}\n```"] if command else []
+    estimates = estimate_table(results)
+    if estimates:
+        estimates = ["", "### The adaptive policy's estimates against the truth", "", *estimates]
     return [
         protocol_line(evaluation.get("protocol")),
         "",
@@ -79,6 +83,7 @@ def evaluation_lines(evaluation: Mapping[str, Any]) -> list[str]:
         *comparison_table(results),
         "",
         *detail_table(results),
+        *estimates,
         "",
         "### Acceptance criteria (true description)",
         "",

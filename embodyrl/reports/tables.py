@@ -7,10 +7,11 @@ description only.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from typing import Any
 
-from embodyrl.eval.descriptions import LABELS, NOMINAL, TRUE
+from embodyrl.eval.descriptions import ADAPTIVE, LABELS, NOMINAL, TRUE
+from embodyrl.eval.estimates import COLUMNS as ESTIMATED_COLUMNS
 
 Results = Mapping[str, Mapping[str, Mapping[str, Any]]]
 
@@ -22,6 +23,12 @@ def nested(results: Mapping[str, Mapping[str, Any]]) -> dict[str, dict[str, Mapp
         flat = not all(isinstance(v, Mapping) for v in entry.values())
         out[cond] = {TRUE: entry} if flat else dict(entry)
     return out
+
+
+def markdown_table(head: list[str], rows: Iterable[list[str]]) -> list[str]:
+    """The lines of a markdown table: header, rule, one line per row of cells."""
+    lines = ["| " + " | ".join(head) + " |", "|---" * len(head) + "|"]
+    return lines + ["| " + " | ".join(cells) + " |" for cells in rows]
 
 
 def _num(value: Any, fmt: str = ".2f") -> str:
@@ -60,24 +67,25 @@ def command_cell(s: Mapping[str, Any]) -> str:
 
 
 def comparison_table(results: Results) -> list[str]:
-    """Per condition: Oracle (true description) against No Adaptation (nominal), on the same
-    trials: survival with its 95 % Wilson interval, world-frame distance along the command
-    (achieved / commanded, m) and return (mean ± 95 % CI half-width)."""
+    """Per condition: Oracle (true description) against No Adaptation (nominal) and, when
+    evaluated, the adaptive policy, on the same trials: survival with its 95 % Wilson
+    interval, world-frame distance along the command (achieved / commanded, m) and return
+    (mean ± 95 % CI half-width)."""
     rows = nested(results)
-    probes = [d for d in (TRUE, NOMINAL) if any(d in r for r in rows.values())]
+    probes = [d for d in (TRUE, NOMINAL, ADAPTIVE) if any(d in r for r in rows.values())]
     head = ["condition", "command (vx, vy, yaw)"]
     for d in probes:
         label = LABELS[d]
         head += [f"{label}: survival [95% CI]", f"{label}: distance (m)", f"{label}: return"]
-    lines = ["| " + " | ".join(head) + " |", "|---" * len(head) + "|"]
+    body = []
     for cond, by_desc in rows.items():
         first = next(iter(by_desc.values()))
         cells = [cond, command_cell(first)]
         for d in probes:
             s = by_desc.get(d, {})
             cells += [survival_cell(s), _distance_cell(s), _return_cell(s)]
-        lines.append("| " + " | ".join(cells) + " |")
-    return lines
+        body.append(cells)
+    return markdown_table(head, body)
 
 
 _DETAIL = (
@@ -100,13 +108,32 @@ def detail_table(results: Results) -> list[str]:
     """Per condition and description: why trials failed, per-axis achieved velocity (whole
     episode, zero after a failure) and the joint-speed distribution."""
     head = ["condition", "description", *(title for _, title, _ in _DETAIL)]
-    lines = ["| " + " | ".join(head) + " |", "|---" * len(head) + "|"]
-    for cond, by_desc in nested(results).items():
-        for desc, s in by_desc.items():
-            cells = [cond, LABELS.get(desc, desc)]
-            cells += [_num(s.get(key), fmt) for key, _, fmt in _DETAIL]
-            lines.append("| " + " | ".join(cells) + " |")
-    return lines
+    body = [
+        [cond, LABELS.get(desc, desc), *(_num(s.get(key), fmt) for key, _, fmt in _DETAIL)]
+        for cond, by_desc in nested(results).items()
+        for desc, s in by_desc.items()
+    ]
+    return markdown_table(head, body)
+
+
+_ESTIMATES = (
+    ("trunk_mass_abs_error_kg", "trunk mass abs. error (kg)", ".2f"),
+    ("trunk_mass_bias_kg", "trunk mass bias (kg)", "+.2f"),
+    ("estimate_rmse", "joint RMSE (all)", ".4f"),
+    *((f"estimate_rmse_{c}", c.replace("_", " "), ".4f") for c in ESTIMATED_COLUMNS),
+)
+
+
+def estimate_table(results: Results) -> list[str]:
+    """Per condition: the adaptive policy's estimates against the truth over the steps before
+    failure (joint columns in description units; ``-`` for a latent adapter). Empty when no
+    condition has an adaptive row."""
+    rows = {c: d[ADAPTIVE] for c, d in nested(results).items() if ADAPTIVE in d}
+    if not rows:
+        return []
+    head = ["condition", *(title for _, title, _ in _ESTIMATES)]
+    body = [[c, *(_num(s.get(key), fmt) for key, _, fmt in _ESTIMATES)] for c, s in rows.items()]
+    return markdown_table(head, body)
 
 
 def criteria_lines(verdicts: Mapping[str, Any]) -> list[str]:
@@ -151,7 +178,9 @@ __all__ = [
     "comparison_table",
     "criteria_lines",
     "detail_table",
+    "estimate_table",
     "failed_criteria",
+    "markdown_table",
     "nested",
     "protocol_line",
     "survival_cell",

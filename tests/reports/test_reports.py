@@ -11,7 +11,13 @@ import torch
 from embodyrl.checkpoint import CheckpointError
 from embodyrl.reports.model_card import render_card, write_evaluation
 from embodyrl.reports.results_doc import update_document
-from embodyrl.reports.tables import comparison_table, criteria_lines, detail_table, survival_cell
+from embodyrl.reports.tables import (
+    comparison_table,
+    criteria_lines,
+    detail_table,
+    estimate_table,
+    survival_cell,
+)
 
 SUMMARY = {
     "trials": 100,
@@ -129,3 +135,20 @@ def test_the_card_refuses_a_policy_that_would_run_code(tmp_path):
     with pytest.raises(CheckpointError, match=r"refusing to load checkpoint .*policy\.pt"):
         render_card(tmp_path)
     assert not (tmp_path / "MODEL_CARD.md").exists()
+
+
+def test_an_adaptive_row_adds_its_columns_and_its_estimate_table():
+    explicit = {**SUMMARY, "trunk_mass_abs_error_kg": 0.5, "trunk_mass_bias_kg": -0.25}
+    explicit |= {"estimate_rmse": 0.02, "estimate_rmse_range_max": 0.04}
+    latent = {**SUMMARY, "trunk_mass_abs_error_kg": 1.0, "trunk_mass_bias_kg": 0.5}
+    results = {
+        "fr_leg_0.3": {**RESULTS["fr_leg_0.3"], "adaptive": explicit},
+        "payload_5kg": {"true": SUMMARY, "adaptive": latent},
+    }
+    assert comparison_table(results)[0].count("Adaptive") == 3
+    assert comparison_table(RESULTS)[0].count("Adaptive") == 0
+    assert estimate_table(RESULTS) == []
+    table = estimate_table(results)
+    assert table[0].startswith("| condition | trunk mass abs. error (kg) | trunk mass bias (kg) |")
+    assert table[2] == "| fr_leg_0.3 | 0.50 | -0.25 | 0.0200 | - | - | - | 0.0400 |"
+    assert table[3] == "| payload_5kg | 1.00 | +0.50 | - | - | - | - | - |"
