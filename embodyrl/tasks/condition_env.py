@@ -26,12 +26,12 @@ def condition_env_cfg(
     condition: Condition, env_cfg: Mapping[str, Any] | None, band: EvaluationBand | None
 ) -> dict[str, Any]:
     """``env_cfg`` (overrides of ``Go2EnvConfig``) with the condition's command and the band's
-    sensor noise."""
+    sensor noise. A fixed command replaces the run's whole command config (none of the
+    training's sampling options, e.g. ``axis_only_prob``, may zero or change it)."""
     cfg = dict(to_plain(env_cfg) or {})
     if condition.command is not None:
         c = condition.command
         cfg["commands"] = {
-            **cfg.get("commands", {}),
             "vx": (c.vx, c.vx),
             "vy": (c.vy, c.vy),
             "yaw_rate": (c.yaw_rate, c.yaw_rate),

@@ -31,6 +31,19 @@ def test_a_fixed_command_holds_on_every_env_and_step():
     assert env.base_env.cfg.sensor_noise.enabled  # the band turns sensor noise on
 
 
+def test_the_runs_command_sampling_options_cannot_change_a_fixed_command():
+    # A run trained with axis-only commands would otherwise zero a forward command in the
+    # draws that keep only the vy or yaw axis.
+    train_commands = {"axis_only_prob": 1.0, "resample_prob": 0.5, "zero_prob": 0.5}
+    env = make_condition_env(
+        "nominal_forward", 16, seed=0, env_cfg={"commands": train_commands}, band=BAND
+    )
+    td = env.reset()
+    assert torch.equal(td["command"], torch.tensor([[0.5, 0.0, 0.0]]).expand(16, 3))
+    td = env.rand_step(td)
+    assert torch.equal(td["next", "command"], torch.tensor([[0.5, 0.0, 0.0]]).expand(16, 3))
+
+
 def test_each_trial_draws_its_own_start_and_nuisance_values_from_the_band():
     env = make_condition_env("fr_leg_0.3", 6, seed=1, band=BAND)
     td, state = reset_state(env)
