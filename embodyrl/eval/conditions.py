@@ -19,7 +19,8 @@ from embodyrl.eval.estimates import ADAPTIVE, AdaptiveProbe, estimate_metrics, s
 from embodyrl.eval.locomotion import evaluate_trials
 from embodyrl.eval.metrics import FailureRule, summarize
 from embodyrl.eval.rollout import base_go2
-from embodyrl.eval.video import playback_fps, record_episode, save_gif
+from embodyrl.eval.video import playback_fps, record_episode
+from embodyrl.logging import write_gif
 from embodyrl.tasks.band import EvaluationBand
 from embodyrl.tasks.condition_env import make_condition_env
 from embodyrl.tasks.conditions import Condition, resolve_conditions
@@ -122,7 +123,7 @@ def record_condition_videos(
     for cond in conds:
         env = make_condition_env(cond, 1, seed, env_cfg, band)
         frames = record_episode(env, fed, num_steps, every=2)
-        paths.append(save_gif(frames, out / f"{cond.name}.gif", fps=playback_fps(env, every=2)))
+        paths.append(write_gif(frames, out / f"{cond.name}.gif", fps=playback_fps(env, every=2)))
         env.close()
     return paths
 

@@ -11,9 +11,6 @@ when its library is installed and ``MUJOCO_GL`` is unset; elsewhere set ``MUJOCO
 
 from __future__ import annotations
 
-import os
-from pathlib import Path
-
 import mujoco
 import numpy as np
 import torch
@@ -21,7 +18,6 @@ from tensordict.nn import TensorDictModuleBase
 from torchrl.envs import EnvBase
 
 from embodyrl.eval.rollout import PROBE, base_go2, run_trials
-from embodyrl.io import atomic_write
 from embodyrl.keys import NEXT
 
 
@@ -90,21 +86,4 @@ def record_episode(
     return np.stack(frames)
 
 
-def save_gif(frames: np.ndarray, path: str | os.PathLike, fps: int) -> Path:
-    """Write uint8 frames [T, H, W, 3] as a looping GIF (Pillow). Returns the path."""
-    from PIL import Image
-
-    frames = np.asarray(frames)
-    if frames.ndim != 4 or frames.shape[-1] != 3 or frames.dtype != np.uint8 or not len(frames):
-        raise ValueError(f"frames must be uint8 [T, H, W, 3], got {frames.dtype} {frames.shape}")
-    images = [Image.fromarray(f) for f in frames]
-    duration = max(1, round(1000 / max(fps, 1)))
-    return atomic_write(
-        path,
-        lambda f: images[0].save(
-            f, format="GIF", save_all=True, append_images=images[1:], duration=duration, loop=0
-        ),
-    )
-
-
-__all__ = ["playback_fps", "record_episode", "save_gif"]
+__all__ = ["playback_fps", "record_episode"]
