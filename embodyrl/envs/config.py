@@ -44,7 +44,8 @@ class CommandConfig:
 
 
 #: Default reward term scales: the paper's table "Reward terms" first, then small
-#: regularisers from the works it builds on, then the hardware speed penalty (off).
+#: regularisers from the works it builds on, then the hardware speed penalty and the
+#: world-frame heading term (both off).
 DEFAULT_REWARD_SCALES: dict[str, float] = {
     "tracking_xy": 2.0,
     "tracking_yaw": 1.0,
@@ -60,6 +61,7 @@ DEFAULT_REWARD_SCALES: dict[str, float] = {
     "torques": -2e-4,
     "roll_pitch_rate": -0.05,
     "hardware_joint_speed": 0.0,
+    "heading": 0.0,
 }
 
 
@@ -80,6 +82,7 @@ class RewardConfig:
     soft_limit_fraction: float = 0.9
     hardware_speed_limit: float = go2.HARDWARE_VELOCITY_LIMIT  # rad/s, the paper's failure rule
     hardware_speed_soft: float = 0.8  # hardware_joint_speed penalises |qdot| above soft * limit
+    heading_sigma: float = 0.1  # rad^2: a 0.3-rad heading drift keeps 41 % of ``heading``
     clip_at_zero: bool = True  # clip the total reward at >= 0, as the URMA works do
 
     def __post_init__(self) -> None:
@@ -108,6 +111,7 @@ class RewardConfig:
         check_number(
             "rewards.hardware_speed_soft", self.hardware_speed_soft, 0.0, 1.0, low_open=True
         )
+        check_number("rewards.heading_sigma", self.heading_sigma, 0.0, 10.0, low_open=True)
         check_bool("rewards.clip_at_zero", self.clip_at_zero)
 
 

@@ -24,7 +24,7 @@ from embodyrl.envs.checks import check_count, check_tensor_range, env_ids
 from embodyrl.envs.commands import CommandSampler
 from embodyrl.envs.config import Go2EnvConfig
 from embodyrl.envs.description import describe, joint_structure
-from embodyrl.envs.kinematics import from_roll_pitch_yaw, rotate_inverse
+from embodyrl.envs.kinematics import from_roll_pitch_yaw, rotate_inverse, wrap_angle, yaw_of
 from embodyrl.envs.noise import SensorNoise
 from embodyrl.envs.physics import physics_state
 from embodyrl.envs.resume import EnvStateMixin
@@ -108,6 +108,7 @@ class Go2Env(EnvStateMixin, EnvBase):
         self._prev_action = torch.zeros(n, j)
         self._step_count = torch.zeros(n, dtype=torch.long)
         self._air_time = torch.zeros(n, f)
+        self._heading_target = torch.zeros(n)  # the heading the current command integrates to
         self._foot_contact = torch.zeros(n, f, dtype=torch.bool)
         self._description: tuple[torch.Tensor, torch.Tensor] | None = None
         self._command_scale = torch.tensor(cfg.obs_scales.command, dtype=torch.float32)
@@ -241,6 +242,7 @@ class Go2Env(EnvStateMixin, EnvBase):
         qpos[:, 7:] = self.body.nominal[ids]
         self.sim.set_state(ids, qpos, torch.zeros(k, self.sim.nv))
         self.command[ids] = self.commands.sample(k, self._rng)
+        self._heading_target[ids] = wrap_angle(self._init_rpy[ids, 2])
         self._prev_action[ids] = 0.0
         self._step_count[ids] = 0
         self._air_time[ids] = 0.0
@@ -304,6 +306,8 @@ class Go2Env(EnvStateMixin, EnvBase):
         contact = (sensors[:, :, self._foot_cols] > 0).any(1)
         first_contact = contact & ~self._foot_contact
         self._air_time += self.dt
+        yaw = yaw_of(self.sim.qpos[:, 3:7])
+        self._heading_target = wrap_angle(self._heading_target + self.command[:, 2] * self.dt)
         state = StepState(
             **kin,
             command=self.command,
@@ -316,6 +320,7 @@ class Go2Env(EnvStateMixin, EnvBase):
             prev_action=self._prev_action,
             first_contact=first_contact,
             air_time=self._air_time,
+            heading_error=wrap_angle(yaw - self._heading_target),
         )
         reward, terms = compute_rewards(state, self.cfg.rewards, self.dt, self._penalty_scale)
         self._air_time = self._air_time * ~contact
@@ -334,6 +339,7 @@ class Go2Env(EnvStateMixin, EnvBase):
         resample = self.commands.resample_mask(self.num_envs, self._rng)
         if bool(resample.any()):
             self.command[resample] = self.commands.sample(int(resample.sum()), self._rng)
+            self._heading_target[resample] = yaw[resample]  # a new command, a new heading
 
         blowup = self.sim.unstable()
         if bool(blowup.any()):

@@ -26,3 +26,14 @@ def from_roll_pitch_yaw(rpy: torch.Tensor) -> torch.Tensor:
         ],
         dim=-1,
     )
+
+
+def yaw_of(quat: torch.Tensor) -> torch.Tensor:
+    """Heading (yaw about world z) [...] of quaternions [..., 4]."""
+    w, x, y, z = quat.unbind(-1)
+    return torch.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+def wrap_angle(angle: torch.Tensor) -> torch.Tensor:
+    """``angle`` wrapped into [-pi, pi)."""
+    return torch.remainder(angle + torch.pi, 2.0 * torch.pi) - torch.pi

@@ -14,6 +14,7 @@ from typing import Any
 import torch
 
 from embodyrl.envs.body import FIELDS, check_field
+from embodyrl.envs.kinematics import yaw_of
 
 #: Per-env tensors of the env, by state_dict name -> attribute.
 _TENSORS = {
@@ -24,7 +25,10 @@ _TENSORS = {
     "foot_contact": "_foot_contact",
     "start_pose": "_init_rpy",
     "penalty_scale": "_penalty_scale",
+    "heading_target": "_heading_target",
 }
+#: Entries a state saved before they existed may lack; the loader derives them instead.
+_ADDED_LATER = {"heading_target"}
 
 
 class EnvStateMixin:
@@ -53,6 +57,8 @@ class EnvStateMixin:
         for name in FIELDS:
             check_field(name, state["body"][name])
         for name, attr in _TENSORS.items():
+            if name in _ADDED_LATER and name not in state:
+                continue
             value = torch.as_tensor(state[name])
             if value.shape != getattr(self, attr).shape:
                 raise ValueError(
@@ -64,6 +70,9 @@ class EnvStateMixin:
         self._write_embodiment(torch.arange(self.num_envs), FIELDS)
         self.sim.load_state_dict(state["sim"])
         for name, attr in _TENSORS.items():
-            setattr(self, attr, torch.as_tensor(state[name]).clone())
+            if name in state:
+                setattr(self, attr, torch.as_tensor(state[name]).clone())
+        if "heading_target" not in state:  # saved before the heading term: hold today's heading
+            self._heading_target = yaw_of(self.sim.qpos[:, 3:7]).clone()
         self.blowup_count = int(state["blowup_count"])
         self._rng.set_state(torch.as_tensor(state["rng"], dtype=torch.uint8))

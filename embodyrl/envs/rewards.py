@@ -34,6 +34,7 @@ class StepState:
     prev_action: torch.Tensor  # last step's action [N, J]
     first_contact: torch.Tensor  # bool, foot touched down this step [N, F]
     air_time: torch.Tensor  # time each foot spent in the air before this step's touchdown [N, F]
+    heading_error: torch.Tensor  # yaw minus the heading the yaw-rate command implies, wrapped [N]
 
 
 def _zero_command(s: StepState) -> torch.Tensor:
@@ -48,6 +49,14 @@ def tracking_xy(s: StepState, cfg: RewardConfig) -> torch.Tensor:
 def tracking_yaw(s: StepState, cfg: RewardConfig) -> torch.Tensor:
     err = (s.command[:, 2] - s.ang_vel[:, 2]).square()
     return torch.exp(-err / cfg.tracking_sigma)
+
+
+def heading(s: StepState, cfg: RewardConfig) -> torch.Tensor:
+    """World-frame heading kept: exp(-e^2 / ``heading_sigma``), e the drift from the heading
+    the yaw-rate command integrates to since the command was issued. Body-frame yaw-rate
+    tracking forgives a slow, steady turn (circling on a locked leg, 0.02 rad/s of bias that
+    adds up to 25 deg in 20 s); this term does not."""
+    return torch.exp(-s.heading_error.square() / cfg.heading_sigma)
 
 
 def pitch_roll(s: StepState, cfg: RewardConfig) -> torch.Tensor:
@@ -129,6 +138,7 @@ REWARD_TERMS: dict[str, RewardTerm] = {
         torques,
         roll_pitch_rate,
         hardware_joint_speed,
+        heading,
     )
 }
 

@@ -44,6 +44,7 @@ def make_state(n: int = 1, **values) -> StepState:
         "prev_action": torch.zeros(J),
         "first_contact": torch.zeros(4, dtype=torch.bool),
         "air_time": torch.zeros(4),
+        "heading_error": torch.tensor(0.0),
     }
     for key, value in values.items():
         base[key] = torch.as_tensor(value, dtype=base[key].dtype)
@@ -114,6 +115,7 @@ CASES: dict[str, tuple[dict, float]] = {
     "roll_pitch_rate": ({"ang_vel": [0.3, -0.4, 5.0]}, 0.25),
     # soft limit 0.8 x 15 = 12 rad/s: excesses 2 and 1, squared, averaged over joints
     "hardware_joint_speed": ({"qdot": joint_vector(j1=-14.0, j7=13.0, j9=11.0)}, 5.0 / J),
+    "heading": ({"heading_error": -0.3}, math.exp(-0.09 / 0.1)),
 }
 
 
@@ -146,6 +148,7 @@ def test_term_matches_hand_computed_value(name):
         ("torques", 0.0),
         ("roll_pitch_rate", 0.0),
         ("hardware_joint_speed", 0.0),
+        ("heading", 1.0),
     ],
 )
 def test_terms_of_a_calm_robot(name, calm):
