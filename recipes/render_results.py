@@ -1,6 +1,6 @@
 """Regenerate the model cards and the generated sections of docs/results.md from eval.json.
 
-python recipes/render_results.py                      # every artifacts/*/ with an eval.json
+python recipes/render_results.py                      # every artifacts/*/ with a result file
 python recipes/render_results.py artifacts/ppo_urma_nominal --doc docs/results.md
 """
 
@@ -9,7 +9,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from embodyrl.reports.results_doc import render_all
+from embodyrl.reports.results_doc import render_all, result_folders
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -19,11 +19,7 @@ def main() -> None:
     parser.add_argument("artifacts", nargs="*", type=Path, help="artifact folders")
     parser.add_argument("--doc", type=Path, default=ROOT / "docs" / "results.md")
     args = parser.parse_args()
-    artifacts = args.artifacts or sorted(
-        p.parent
-        for p in (ROOT / "artifacts").glob("*/eval.json")
-        if (p.parent / "policy.pt").is_file()
-    )
+    artifacts = args.artifacts or result_folders(ROOT / "artifacts")
     for path in render_all(artifacts, args.doc):
         print(f"wrote {path}")
 

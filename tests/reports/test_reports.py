@@ -10,7 +10,7 @@ import torch
 
 from embodyrl.checkpoint import CheckpointError
 from embodyrl.reports.model_card import render_card, write_evaluation
-from embodyrl.reports.results_doc import update_document
+from embodyrl.reports.results_doc import section_name, update_document, update_sections
 from embodyrl.reports.tables import (
     comparison_table,
     criteria_lines,
@@ -115,11 +115,29 @@ def test_only_the_marked_sections_of_a_document_are_regenerated(tmp_path):
     assert update_document(doc, [art]) == ["toy"] and doc.read_text() == text  # idempotent
     other = tmp_path / "other"
     other.mkdir()
+    fake_artifact(other)
     with pytest.raises(
-        ValueError, match=r"no '<!-- BEGIN GENERATED: name -->' section for artifacts \['other'\]"
+        ValueError, match=r"no '<!-- BEGIN GENERATED: name -->' section for \['other'\]"
     ):
         update_document(doc, [art, other])
     assert update_document(doc, []) == [] and doc.read_text() == text  # others left alone
+
+
+def test_named_sections_are_replaced_and_an_unmarked_name_is_refused(tmp_path):
+    doc = tmp_path / "results.md"
+    doc.write_text(
+        "a\n<!-- BEGIN GENERATED: sweep:encoders -->\nold\n"
+        "<!-- END GENERATED: sweep:encoders -->\nb\n"
+    )
+    assert update_sections(doc, {"sweep:encoders": "| new |\n"}) == ["sweep:encoders"]
+    assert doc.read_text() == (
+        "a\n<!-- BEGIN GENERATED: sweep:encoders -->\n| new |\n"
+        "<!-- END GENERATED: sweep:encoders -->\nb\n"
+    )
+    with pytest.raises(ValueError, match=r"\['sweep:windows'\]"):
+        update_sections(doc, {"sweep:windows": "x\n"})
+    assert section_name(tmp_path / "sweep", "windows.json") == "sweep:windows"
+    assert section_name(tmp_path / "run", "eval.json") == "run"
 
 
 class Payload:
