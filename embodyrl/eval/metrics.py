@@ -22,6 +22,7 @@ import torch
 from tensordict import TensorDict
 
 from embodyrl.envs import rewards
+from embodyrl.envs.kinematics import wrap_angle, yaw_of
 from embodyrl.eval.rollout import PROBE
 from embodyrl.keys import BLOWUP, COMMAND, NEXT, REWARD, TERMINATED
 
@@ -38,17 +39,6 @@ class FailureRule:
         limit = self.joint_speed_limit
         if limit is not None and not (isinstance(limit, int | float) and limit > 0):
             raise ValueError(f"failure.joint_speed_limit={limit!r} must be a number > 0 or null")
-
-
-def yaw_of(quat: torch.Tensor) -> torch.Tensor:
-    """Heading (rad) of (w, x, y, z) quaternions [..., 4]."""
-    w, x, y, z = quat.unbind(-1)
-    return torch.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-
-
-def wrap_angle(a: torch.Tensor) -> torch.Tensor:
-    """Angles in [-pi, pi)."""
-    return torch.remainder(a + math.pi, 2.0 * math.pi) - math.pi
 
 
 def _first_true(flags: torch.Tensor) -> torch.Tensor:
@@ -208,6 +198,8 @@ def summarize(per_trial: TensorDict, dt: float) -> dict[str, Any]:
         "yaw_rate",
     ):
         out[key] = per_trial[key].double().mean().item()
+    for key in ("distance_m", "heading_deviation_rad"):  # Oracle vs No Adaptation needs these
+        _, out[f"{key}_ci_low"], out[f"{key}_ci_high"] = mean_interval(per_trial[key])
     out["progress_speed"] = out["distance_m"] / (t * dt)
     for name, q in (("joint_speed_p50", 50), ("joint_speed_p99", 99)):
         out[name] = float(np.percentile(speeds, q)) if speeds.size else None
@@ -221,5 +213,4 @@ __all__ = [
     "summarize",
     "trial_metrics",
     "wilson_interval",
-    "yaw_of",
 ]
