@@ -7,6 +7,10 @@ python recipes/evaluate_locomotion.py checkpoint=... descriptions=[true,nominal,
     'eval_conditions=[{name: rl_locked, joint_limit_scale: {RL: 0.0}, command: {vx: 0.4}}]'
 python recipes/evaluate_locomotion.py checkpoint=<policy> adapter=<adapter>/best.pt \
     eval_conditions=[hardware]       # + the adaptive policy's row and its estimate errors
+python recipes/evaluate_locomotion.py checkpoint=<policy> adapter=<adapter>/best.pt \
+    descriptions=[]                  # the adaptive row only (Oracle/No Adaptation measured
+                                     # before on the same seed and trials; see
+                                     # recipes/adaptation_report.py)
 
 Every result is written to ``<run dir>/eval_partial.json`` as soon as it is ready, so an
 interrupted run keeps what it measured.

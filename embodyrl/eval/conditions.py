@@ -66,10 +66,17 @@ def evaluate_conditions(
     ready (to save partial runs). The description ``adaptive`` runs ``adaptive`` (an
     :class:`~embodyrl.eval.estimates.AdaptiveProbe`) instead of ``policy``, on the same trials,
     and adds its estimate errors to the summary (:func:`~embodyrl.eval.estimates.
-    summarize_estimates`).
+    summarize_estimates`). Every description rebuilds its env from ``seed``, so
+    ``descriptions=["adaptive"]`` alone gives exactly the adaptive rows of a run that also
+    has the Oracle and No Adaptation rows; an empty list is refused.
     """
     conds = as_conditions(conditions)
     names = [description_name(d) for d in descriptions]
+    if not names:
+        raise ValueError(
+            "descriptions=[]: nothing to evaluate; give true, nominal or a condition name, or "
+            f"an adaptive policy (the recipe's adapter=<checkpoint>) for the {ADAPTIVE!r} row only"
+        )
     if ADAPTIVE in names and adaptive is None:
         raise ValueError(
             f"description {ADAPTIVE!r} needs an adaptive policy (the recipe's adapter=<checkpoint>)"

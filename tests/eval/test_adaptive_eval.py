@@ -89,6 +89,8 @@ def test_a_mismatched_adapter_is_refused_by_name(tmp_path):
         load_adaptive_probe(POLICY, other, env_cfg)
     with pytest.raises(ValueError, match=r"'adaptive' needs an adaptive policy .*adapter="):
         evaluate_conditions(load_policy(POLICY)[0], ["fr_leg_0.3"], descriptions=["adaptive"])
+    with pytest.raises(ValueError, match=r"descriptions=\[\]: nothing to evaluate.*adapter="):
+        evaluate_conditions(load_policy(POLICY)[0], ["fr_leg_0.3"], descriptions=[])
 
 
 def test_evaluate_with_an_adapter_end_to_end(tmp_path):
@@ -128,3 +130,10 @@ def test_evaluate_with_an_adapter_end_to_end(tmp_path):
         descriptions=[True, "nominal"],
     )["fr_leg_0.3"]
     assert {k: rows[k] for k in ("true", "nominal")} == before
+    # descriptions=[]: the adaptive row only, exactly the one measured next to the others
+    only = [*cmd[:-1], "descriptions=[]", f"hydra.run.dir={tmp_path / 'only'}"]
+    out = subprocess.run(only, cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr[-2000:]
+    alone = json.loads((tmp_path / "only" / "eval.json").read_text())
+    assert alone["results"] == {"fr_leg_0.3": {"adaptive": adaptive}}
+    assert alone["protocol"]["descriptions"] == ["adaptive"]

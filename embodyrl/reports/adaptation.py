@@ -1,0 +1,379 @@
+"""Oracle, adapters and No Adaptation on the same trials, and the share of the Oracle - No
+Adaptation gap in return that each adapter closes (issue 12).
+
+Inputs are ``eval.json`` files of ``recipes/evaluate_locomotion.py``: one *base* evaluation
+holding the ``true`` (Oracle) and ``nominal`` (No Adaptation) rows, and one evaluation per
+adapter label holding its ``adaptive`` row (``adapter=<checkpoint> descriptions=[]``). They are
+combined only when they ran the same trials: the same policy checkpoint (md5), seed, trials,
+evaluation band, failure rule, episode length and condition configs; anything else is a
+``ValueError`` naming the field and both values.
+
+Per condition and adapter, the share of the gap closed is
+
+    S = (R_adapter - R_NA) / (R_Oracle - R_NA)
+
+and is defined only where the Oracle's return interval lies above No Adaptation's: where the
+two 95 % intervals overlap there is no gap beyond noise to close ("no gap"), and where the
+Oracle's lies below No Adaptation's the description does not help ("oracle below"); the raw
+returns are reported instead and the condition is left out of the mean. The hard conditions
+are all but the intact robot's (``nominal`` and ``nominal_*``).
+
+Targets per adapter: mean S over the hard conditions with a gap >= 0.8; survival >= 0.8 on
+``fr_leg_0.3`` and ``payload_5kg``; and never below No Adaptation beyond its interval (the
+adapter's return interval entirely below No Adaptation's is a violation, in any condition).
+"""
+
+from __future__ import annotations
+
+import hashlib
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+from embodyrl.eval.descriptions import ADAPTIVE, LABELS, NOMINAL, TRUE
+from embodyrl.reports.tables import markdown_table, survival_cell
+
+MEAN_SHARE_TARGET = 0.8
+SURVIVAL_TARGET = 0.8
+SURVIVAL_CONDITIONS = ("fr_leg_0.3", "payload_5kg")
+
+#: Protocol fields that must agree (the same trials); ``episode_s`` where both record it.
+SAME_TRIALS = ("checkpoint_md5", "seed", "trials", "band", "failure")
+
+GAP, NO_GAP, ORACLE_BELOW = "gap", "no gap", "oracle below"
+
+#: The metrics of each row kept in ``adaptation.json`` (those present in the input).
+ROW_METRICS = (
+    "trials",
+    "survival",
+    "survival_ci_low",
+    "survival_ci_high",
+    "return",
+    "return_ci_low",
+    "return_ci_high",
+    "distance_m",
+    "distance_m_ci_low",
+    "distance_m_ci_high",
+    "commanded_distance_m",
+    "heading_deviation_rad",
+    "heading_deviation_rad_ci_low",
+    "heading_deviation_rad_ci_high",
+    "fell",
+    "overspeed",
+    "progress_speed",
+    "trunk_mass_abs_error_kg",
+    "estimate_rmse",
+)
+
+
+def is_hard(condition: str) -> bool:
+    """Every condition but the intact robot's (``nominal``, ``nominal_forward``, ...)."""
+    return condition != "nominal" and not condition.startswith("nominal_")
+
+
+def label_of(key: str) -> str:
+    """``true`` -> Oracle, ``nominal`` -> No Adaptation, an adapter label -> ``Explicit``."""
+    return LABELS[key] if key in (TRUE, NOMINAL) else key.capitalize()
+
+
+def _file_info(path: str | Path) -> dict[str, str]:
+    return {"path": str(path), "md5": hashlib.md5(Path(path).read_bytes()).hexdigest()}
+
+
+def _check_same_trials(label: str, base: Mapping[str, Any], other: Mapping[str, Any]) -> None:
+    """Refuse ``other`` (adapter ``label``'s protocol) unless it ran the base's trials."""
+    fields = [
+        *SAME_TRIALS,
+        *(["episode_s"] if "episode_s" in base and "episode_s" in other else []),
+    ]
+    for field in fields:
+        if field not in base:
+            raise ValueError(f"the base evaluation's protocol has no {field!r}: cannot check it")
+        if other.get(field) != base[field]:
+            raise ValueError(
+                f"{label} evaluation: protocol.{field} is {other.get(field)!r}, the base "
+                f"evaluation's is {base[field]!r}: not the same trials"
+            )
+    for cond in set(base.get("conditions", {})) & set(other.get("conditions", {})):
+        if other["conditions"][cond] != base["conditions"][cond]:
+            raise ValueError(
+                f"{label} evaluation: protocol.conditions.{cond} is "
+                f"{other['conditions'][cond]!r}, the base evaluation's is "
+                f"{base['conditions'][cond]!r}: not the same trials"
+            )
+
+
+def _interval(s: Mapping[str, Any], key: str = "return") -> tuple[float, float]:
+    return s[f"{key}_ci_low"], s[f"{key}_ci_high"]
+
+
+def gap_status(oracle: Mapping[str, Any], no_adaptation: Mapping[str, Any]) -> str:
+    """``gap`` where the Oracle's return interval lies above No Adaptation's, ``oracle below``
+    where it lies below, ``no gap`` where they overlap."""
+    (o_low, o_high), (n_low, n_high) = _interval(oracle), _interval(no_adaptation)
+    if o_low > n_high:
+        return GAP
+    return ORACLE_BELOW if o_high < n_low else NO_GAP
+
+
+def share_closed(r_adapter: float, r_oracle: float, r_no_adaptation: float) -> float:
+    """S = (R_adapter - R_NA) / (R_Oracle - R_NA): 0 at No Adaptation, 1 at the Oracle."""
+    return (r_adapter - r_no_adaptation) / (r_oracle - r_no_adaptation)
+
+
+def _condition(rows: dict[str, dict[str, Any]], adapters: list[str]) -> dict[str, Any]:
+    oracle, na = rows[TRUE], rows[NOMINAL]
+    status = gap_status(oracle, na)
+    shares = {
+        a: share_closed(rows[a]["return"], oracle["return"], na["return"])
+        if status == GAP
+        else None
+        for a in adapters
+    }
+    below = {a: _interval(rows[a])[1] < _interval(na)[0] for a in adapters}
+    return {
+        "rows": rows,
+        "gap": {
+            "status": status,
+            "oracle_return": oracle["return"],
+            "no_adaptation_return": na["return"],
+        },
+        "share_closed": shares,
+        "below_no_adaptation": below,
+    }
+
+
+def _targets(label: str, conditions: Mapping[str, Mapping[str, Any]]) -> dict[str, Any]:
+    hard = [c for c, e in conditions.items() if is_hard(c) and e["share_closed"][label] is not None]
+    mean = sum(conditions[c]["share_closed"][label] for c in hard) / len(hard) if hard else None
+    survival = {}
+    for cond in SURVIVAL_CONDITIONS:
+        value = conditions[cond]["rows"][label]["survival"] if cond in conditions else None
+        survival[cond] = {"value": value, "passed": value is not None and value >= SURVIVAL_TARGET}
+    violations = [
+        {
+            "condition": c,
+            "return": e["rows"][label]["return"],
+            "return_ci_high": e["rows"][label]["return_ci_high"],
+            "no_adaptation_return": e["rows"][NOMINAL]["return"],
+            "no_adaptation_return_ci_low": e["rows"][NOMINAL]["return_ci_low"],
+        }
+        for c, e in conditions.items()
+        if e["below_no_adaptation"][label]
+    ]
+    return {
+        "mean_share_closed": {
+            "value": mean,
+            "threshold": MEAN_SHARE_TARGET,
+            "conditions": hard,
+            "passed": mean is not None and mean >= MEAN_SHARE_TARGET,
+        },
+        "survival": {
+            "threshold": SURVIVAL_TARGET,
+            "conditions": survival,
+            "passed": all(v["passed"] for v in survival.values()),
+        },
+        "never_below_no_adaptation": {"violations": violations, "passed": not violations},
+    }
+
+
+def combine(
+    base_eval: Mapping[str, Any],
+    adapter_evals: Mapping[str, Mapping[str, Any]],
+    paths: Mapping[str, str | Path] | None = None,
+) -> dict[str, Any]:
+    """The comparison (JSON-able) of the base evaluation's Oracle and No Adaptation rows with
+    each adapter evaluation's adaptive row, for every condition present in all of them (see
+    the module docstring). ``paths`` (``{"base": ..., <label>: ...}``) names the input files,
+    recorded with their md5 in the protocol block."""
+    if not adapter_evals:
+        raise ValueError("no adapter evaluation to compare (give at least one label=eval.json)")
+    clash = sorted(set(adapter_evals) & {TRUE, NOMINAL, ADAPTIVE, "base"})
+    if clash:
+        raise ValueError(f"adapter labels {clash} are reserved; use e.g. explicit, latent")
+    base_protocol = base_eval.get("protocol") or {}
+    adapters = list(adapter_evals)
+    for label, ev in adapter_evals.items():
+        _check_same_trials(label, base_protocol, ev.get("protocol") or {})
+    base_results = base_eval["results"]
+    common, dropped = {}, []
+    for cond, by_desc in base_results.items():
+        present = TRUE in by_desc and NOMINAL in by_desc
+        present = present and all(
+            ADAPTIVE in ev["results"].get(cond, {}) for ev in adapter_evals.values()
+        )
+        if not present:
+            dropped.append(cond)
+            continue
+        sources = {
+            TRUE: by_desc[TRUE],
+            **{a: adapter_evals[a]["results"][cond][ADAPTIVE] for a in adapters},
+        }
+        sources[NOMINAL] = by_desc[NOMINAL]
+        common[cond] = {k: {m: s[m] for m in ROW_METRICS if m in s} for k, s in sources.items()}
+    if not common:
+        raise ValueError(
+            "no condition has the Oracle and No Adaptation rows in the base evaluation and an "
+            "adaptive row in every adapter evaluation"
+        )
+    conditions = {cond: _condition(rows, adapters) for cond, rows in common.items()}
+    paths = paths or {}
+
+    def source(key: str, ev: Mapping[str, Any]) -> dict[str, Any]:
+        p = ev.get("protocol") or {}
+        info = _file_info(paths[key]) if key in paths else {}
+        info.update({k: p.get(k) for k in ("commit", "command", "checkpoint", "checkpoint_md5")})
+        if "adapter" in p:
+            adapter = p["adapter"]
+            info["adapter"] = {
+                k: adapter.get(k) for k in ("checkpoint", "checkpoint_md5", "config")
+            }
+        return info
+
+    protocol = {
+        "base": source("base", base_eval),
+        "adapters": {a: source(a, ev) for a, ev in adapter_evals.items()},
+        **{k: base_protocol.get(k) for k in (*SAME_TRIALS, "episode_s")},
+        "hard_conditions": [c for c in conditions if is_hard(c)],
+        "dropped_conditions": dropped,
+        "targets": {
+            "mean_share_closed": f">= {MEAN_SHARE_TARGET} over the hard conditions with a gap",
+            "survival": f">= {SURVIVAL_TARGET} on {', '.join(SURVIVAL_CONDITIONS)}",
+            "never_below_no_adaptation": "return CI high >= No Adaptation's return CI low",
+        },
+    }
+    return {
+        "protocol": protocol,
+        "adapters": adapters,
+        "conditions": conditions,
+        "targets": {a: _targets(a, conditions) for a in adapters},
+    }
+
+
+def _mean_ci(s: Mapping[str, Any], key: str, fmt: str) -> str:
+    """``mean ± 95 % CI half-width`` (the mean alone where the input has no interval)."""
+    if s.get(key) is None:
+        return "-"
+    if f"{key}_ci_low" not in s:
+        return format(s[key], fmt)
+    return f"{format(s[key], fmt)} ± {format((s[f'{key}_ci_high'] - s[f'{key}_ci_low']) / 2, fmt)}"
+
+
+def _share_cell(entry: Mapping[str, Any], label: str) -> str:
+    share = entry["share_closed"][label]
+    if share is not None:
+        return f"{share:.2f}"
+    return f"{entry['gap']['status']}; R {entry['rows'][label]['return']:.1f}"
+
+
+def _verdict(passed: bool) -> str:
+    return "PASS" if passed else "**FAIL**"
+
+
+def _target_lines(label: str, t: Mapping[str, Any]) -> list[str]:
+    mean = t["mean_share_closed"]
+    if mean["value"] is None:
+        mean_text = "no hard condition has a gap beyond noise, S is undefined"
+    else:
+        mean_text = f"mean S {mean['value']:.2f} over {', '.join(mean['conditions'])}"
+    survival = ", ".join(
+        f"{c} {'not evaluated' if v['value'] is None else format(v['value'], '.2f')}"
+        for c, v in t["survival"]["conditions"].items()
+    )
+    below = t["never_below_no_adaptation"]
+    below_text = "; ".join(
+        f"{v['condition']}: return {v['return']:.1f} (CI high {v['return_ci_high']:.1f}) < "
+        f"No Adaptation {v['no_adaptation_return']:.1f} (CI low "
+        f"{v['no_adaptation_return_ci_low']:.1f})"
+        for v in below["violations"]
+    )
+    return [
+        f"- {label_of(label)}, closes >= {mean['threshold']:.0%} of the gap on the hard "
+        f"conditions: {_verdict(mean['passed'])} ({mean_text})",
+        f"- {label_of(label)}, survives >= {t['survival']['threshold']:.0%} on "
+        f"{' and '.join(t['survival']['conditions'])}: {_verdict(t['survival']['passed'])} "
+        f"({survival})",
+        f"- {label_of(label)}, never below No Adaptation beyond its interval: "
+        f"{_verdict(below['passed'])} ({below_text or 'no condition'})",
+    ]
+
+
+def adaptation_lines(data: Mapping[str, Any]) -> list[str]:
+    """Markdown: every row of every condition, the share of the gap closed per adapter, and
+    the targets' verdicts."""
+    adapters = data["adapters"]
+    conditions = data["conditions"]
+    head = [
+        "condition",
+        "row",
+        "survival [95% CI]",
+        "return",
+        "distance (m)",
+        "commanded (m)",
+        "heading dev. (rad)",
+    ]
+    body = [
+        [
+            cond,
+            label_of(key),
+            survival_cell(s),
+            _mean_ci(s, "return", ".1f"),
+            _mean_ci(s, "distance_m", ".2f"),
+            "-" if s.get("commanded_distance_m") is None else f"{s['commanded_distance_m']:.1f}",
+            _mean_ci(s, "heading_deviation_rad", ".2f"),
+        ]
+        for cond, entry in conditions.items()
+        for key, s in entry["rows"].items()
+    ]
+    gap_head = ["condition", "hard", "Oracle return", "No Adaptation return", "gap"]
+    gap_head += [f"{label_of(a)}: share closed" for a in adapters]
+    gap_body = [
+        [
+            cond,
+            "yes" if is_hard(cond) else "no",
+            _mean_ci(e["rows"][TRUE], "return", ".1f"),
+            _mean_ci(e["rows"][NOMINAL], "return", ".1f"),
+            e["gap"]["status"]
+            if e["gap"]["status"] != GAP
+            else f"{e['gap']['oracle_return'] - e['gap']['no_adaptation_return']:.1f}",
+            *(_share_cell(e, a) for a in adapters),
+        ]
+        for cond, e in conditions.items()
+    ]
+    lines = [
+        "Oracle (true description), the adapters and No Adaptation (the canonical Go2's "
+        "description) on the same trials; survival with its 95 % Wilson interval, return, "
+        "distance along the command and heading deviation as mean ± 95 % CI half-width.",
+        "",
+        *markdown_table(head, body),
+        "",
+        "### Share of the Oracle - No Adaptation gap in return closed",
+        "",
+        "S = (R_adapter - R_NA) / (R_Oracle - R_NA), defined where the Oracle's return interval "
+        "lies above No Adaptation's; elsewhere (no gap beyond noise, or the Oracle below) the "
+        "adapter's raw return R is shown and the condition is left out of the mean.",
+        "",
+        *markdown_table(gap_head, gap_body),
+        "",
+        "### Targets",
+        "",
+    ]
+    for a in adapters:
+        lines += _target_lines(a, data["targets"][a])
+    return lines
+
+
+__all__ = [
+    "GAP",
+    "MEAN_SHARE_TARGET",
+    "NO_GAP",
+    "ORACLE_BELOW",
+    "SURVIVAL_CONDITIONS",
+    "SURVIVAL_TARGET",
+    "adaptation_lines",
+    "combine",
+    "gap_status",
+    "is_hard",
+    "label_of",
+    "share_closed",
+]
