@@ -1,0 +1,113 @@
+"""Markdown table and PNG of an adapter sweep file (``encoders.json``, ``windows.json``), as
+:func:`embodyrl.training.adapter_sweep.run_sweep` writes it."""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+from embodyrl.reports.tables import markdown_table
+
+__all__ = ["PAPER_TABLE_I", "plot_sweep", "sweep_lines"]
+
+#: The paper's Table I: validation RMSE of the explicit adapter per temporal encoder.
+PAPER_TABLE_I = {"mlp": 2.53e-2, "gru": 2.28e-2, "lstm": 2.02e-2, "transformer": 2.39e-2}
+GROUPS = ("nominal", "torque_limit", "range_min", "range_max", "trunk_mass")
+OURS = (
+    "Ours: RMSE on the validation split of normalised targets (each (joint, channel) "
+    "standardised by the training set's mean and std; `all` = over every normalised channel "
+    "of the 12 joints' nominal position, torque limit, range min and max and the trunk mass); "
+    "description units in the json (nominal and range / pi rad, torque limit / 50 N m, "
+    "trunk-mass offset / 5 kg)."
+)
+PAPER_NOTE = (
+    "The paper does not state its units or normalisation, and its data and budget are far "
+    "larger: compare the ranking, not the values."
+)
+
+
+def _num(value: Any) -> str:
+    return "-" if value is None or not math.isfinite(value) else f"{value:.2e}"
+
+
+def _is_encoders(data: Mapping) -> bool:
+    return data.get("sweep") == "encoders"
+
+
+def sweep_lines(data: dict) -> list[str]:
+    """The sweep as markdown lines: the table, the protocol and what the numbers are."""
+    variants = data["variants"]
+    groups = [g for g in GROUPS if any(f"{g}_norm" in e["val_rmse"] for e in variants.values())]
+    paper = _is_encoders(data)
+    head = ["variant", "encoder", "T", "val RMSE (all, norm.)"]
+    head += ["paper Table I"] if paper else []
+    head += [f"{g} (norm.)" for g in groups] + ["steps", "minutes", "params", "stopped by"]
+    rows = []
+    for name, e in variants.items():
+        rmse, enc = e["val_rmse"], e["adapter"]["encoder"]
+        row = [name, enc, str(e["adapter"]["window"]), _num(rmse.get("all_norm"))]
+        row += [_num(PAPER_TABLE_I.get(enc))] if paper else []
+        row += [_num(rmse.get(f"{g}_norm")) for g in groups]
+        row += [str(e["steps"]), f"{e['wall_clock_s'] / 60:.2f}", f"{e['params']:,}", e["stopped"]]
+        rows.append(row)
+    p = data["protocol"]
+    counts, budget = p["dataset_counts"], p["budget"]
+    lines = markdown_table(head, rows)
+    lines += [
+        "",
+        f"Same data, seed and budget for every variant: dataset `{p['dataset']}` (card sha256 "
+        f"{p['dataset_card_sha256'][:12]}; {counts['train']['trajectories']} train / "
+        f"{counts['val']['trajectories']} val trajectories), base policy sha256 "
+        f"{p['base_policy']['sha256'][:12]}, seed {p['seed']}, budget max_steps="
+        f"{budget['max_steps']}, max_minutes={budget['max_minutes']} (binding: "
+        f"{', '.join(data.get('binding', []))}; a time budget favours fast encoders, see steps), "
+        f"commit {p['commit']}.",
+        "",
+        OURS + (" " + PAPER_NOTE if paper else ""),
+    ]
+    return lines
+
+
+def plot_sweep(data: dict, path: str | os.PathLike) -> Path:
+    """A PNG of the sweep: bars per encoder (ours beside the paper's Table I) for
+    ``encoders``, overall and per-group validation RMSE against T for any other sweep."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    variants = data["variants"]
+    fig = Figure(figsize=(9.0, 3.2), layout="constrained")
+    FigureCanvasAgg(fig)
+    if _is_encoders(data):
+        names = list(variants)
+        encs = [variants[n]["adapter"]["encoder"] for n in names]
+        ours, theirs = fig.subplots(1, 2)
+        ours.bar(names, [variants[n]["val_rmse"]["all_norm"] for n in names], color="C0")
+        ours.set_title("ours: val RMSE (normalised targets)", fontsize=9)
+        theirs.bar(names, [PAPER_TABLE_I.get(e, math.nan) for e in encs], color="C1")
+        theirs.set_title("paper Table I (units not stated)", fontsize=9)
+        for ax in (ours, theirs):
+            ax.set_ylabel("RMSE")
+            ax.grid(True, axis="y", alpha=0.3)
+    else:
+        ax = fig.subplots()
+        order = sorted(variants, key=lambda n: variants[n]["adapter"]["window"])
+        t = [variants[n]["adapter"]["window"] for n in order]
+        rmse = [variants[n]["val_rmse"] for n in order]
+        ax.plot(t, [r["all_norm"] for r in rmse], "o-", lw=2, color="k", label="all")
+        for g in GROUPS:
+            if all(f"{g}_norm" in r for r in rmse):
+                ax.plot(t, [r[f"{g}_norm"] for r in rmse], ".--", lw=1, label=g)
+        ax.set_xscale("log")
+        ax.set_xticks(t, [str(x) for x in t])
+        ax.set_xlabel("window length T (steps at 50 Hz)")
+        ax.set_ylabel("val RMSE (normalised)")
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=7)
+    fig.suptitle(f"adapter sweep: {data['sweep']}", fontsize=10)
+    out = Path(path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=120)
+    return out
