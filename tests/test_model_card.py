@@ -8,8 +8,9 @@ import torch
 
 from embodyrl.checkpoint import load_checkpoint
 from embodyrl.provenance import lineage
-from embodyrl.reports.model_card import export_run
+from embodyrl.reports.model_card import export_run, render_card, write_evaluation
 from embodyrl.training.ppo import PPOTrainer
+from tests.eval.test_plots import write_eval_csv
 from tests.training.test_ppo_trainer import QUICK, make_cfg
 
 NO_EVAL = QUICK  # no evaluator: the trainer evaluates only what it is given
@@ -61,3 +62,21 @@ def test_lineage_marks_a_missing_ancestor(tmp_path):
     }
     chain = lineage(state)
     assert chain[-1] == {"run_name": str(tmp_path / "gone.pt"), "missing": True}
+
+
+def test_the_card_embeds_the_per_condition_eval_curves(tmp_path):
+    state = {
+        "counters": {"frames": 1000, "iteration": 2, "wall_clock_s": 60.0, "resumes": 0},
+        "config": {"run_name": "toy"},
+    }
+    torch.save(state, tmp_path / "policy.pt")
+    write_evaluation(tmp_path, {"nominal": {"survival": 1.0}}, {"nominal/survival": True})
+    write_eval_csv(tmp_path / "metrics.csv")
+    text = render_card(tmp_path).read_text()
+    assert "![periodic evaluation per condition](eval_curves.png)" in text
+    assert (tmp_path / "eval_curves.png").read_bytes()[:4] == b"\x89PNG"
+
+    write_eval_csv(tmp_path / "metrics.csv", conditions=())  # the nominal robot only
+    (tmp_path / "eval_curves.png").unlink()
+    assert "eval_curves.png" not in render_card(tmp_path).read_text()
+    assert not (tmp_path / "eval_curves.png").exists()

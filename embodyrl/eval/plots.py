@@ -1,4 +1,4 @@
-"""Learning-curve plots from a ``RunLogger`` ``metrics.csv``.
+"""Learning-curve and per-condition evaluation plots from a ``RunLogger`` ``metrics.csv``.
 
 Uses matplotlib's object-oriented API with the Agg canvas, so it never opens a window and never
 changes the global pyplot backend.
@@ -15,7 +15,13 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["plot_learning_curves", "read_metrics_csv"]
+__all__ = [
+    "EVAL_PANELS",
+    "eval_conditions",
+    "plot_eval_curves",
+    "plot_learning_curves",
+    "read_metrics_csv",
+]
 
 
 def _float(s: str | None) -> float:
@@ -79,9 +85,6 @@ def plot_learning_curves(
         ValueError: the CSV has no data rows, or none of ``y_keys`` or none of ``x_keys`` is a
             column of it.
     """
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
     if isinstance(y_keys, str):
         y_keys = (y_keys,)
     if isinstance(x_keys, str):
@@ -105,25 +108,115 @@ def plot_learning_curves(
     xs = present(x_keys, "x")
     x_data = {x: _fill_x_by_step(data, data[x]) for x in xs}
 
-    fig = Figure(figsize=(4.5 * len(xs), 3.0 * len(ys)), layout="constrained")
-    FigureCanvasAgg(fig)
-    axes = fig.subplots(len(ys), len(xs), squeeze=False, sharex="col")
+    fig, axes = _figure(len(ys), len(xs))
     for i, y_key in enumerate(ys):
         y = data[y_key]
         for j, x_key in enumerate(xs):
             ax = axes[i][j]
-            x = x_data[x_key]
-            ok = np.isfinite(x) & np.isfinite(y)
-            if ok.any():
-                order = np.argsort(x[ok], kind="stable")
-                ax.plot(x[ok][order], y[ok][order], lw=1.2)
-            else:
+            if not _plot_xy(ax, x_data[x_key], y, lw=1.2):
                 ax.text(0.5, 0.5, "no data", ha="center", va="center", transform=ax.transAxes)
             ax.grid(True, alpha=0.3)
             if i == len(ys) - 1:
                 ax.set_xlabel(x_key)
             if j == 0:
                 ax.set_ylabel(y_key)
+    return _save(fig, out_png, title)
+
+
+#: The panels of :func:`plot_eval_curves`: the first metric of each tuple that the CSV logs
+#: (the later names are those of older runs' periodic evaluation).
+EVAL_PANELS: tuple[tuple[str, ...], ...] = (
+    ("survival",),
+    ("return",),
+    ("distance_m", "progress_speed", "forward_speed"),
+    ("joint_speed_max", "max_joint_speed", "overspeed"),
+)
+# As embodyrl.eval.periodic names them (not imported: it pulls in the envs; a test checks):
+NO_ADAPTATION = "no_adaptation"  # PROBE_SEGMENTS[NOMINAL], the No Adaptation probe's segment
+BASELINE = "nominal"  # BASELINE, the condition logged without a prefix (eval/<metric>)
+
+
+def eval_conditions(columns: Sequence[str]) -> dict[str, dict[str, dict[str, str]]]:
+    """``{condition: {"oracle" | "no_adaptation": {metric: column}}}`` from the periodic
+    evaluation's columns: ``eval/<metric>`` (the nominal baseline), ``eval/<condition>/<metric>``
+    and their ``no_adaptation/`` variants. Conditions in column order, the baseline first."""
+    found: dict[str, dict[str, dict[str, str]]] = {BASELINE: {}}
+    for col in columns:
+        parts = col.split("/")
+        if parts[0] != "eval" or len(parts) < 2:
+            continue
+        parts = parts[1:]
+        cond = BASELINE if len(parts) == 1 or parts[0] == NO_ADAPTATION else parts.pop(0)
+        probe = parts.pop(0) if len(parts) == 2 and parts[0] == NO_ADAPTATION else "oracle"
+        if len(parts) == 1:
+            found.setdefault(cond, {}).setdefault(probe, {})[parts[0]] = col
+    return {c: probes for c, probes in found.items() if probes}
+
+
+def plot_eval_curves(
+    csv_path: str | os.PathLike, out_png: str | os.PathLike, title: str | None = None
+) -> Path | None:
+    """Plot the periodic evaluation per condition against ``frames`` into ``out_png``: one
+    panel per :data:`EVAL_PANELS` metric the CSV logs, one line per condition (the nominal
+    baseline ``eval/<metric>`` included), the No Adaptation probe dashed in the same colour.
+
+    Returns the PNG's path, or None (nothing written) when the CSV has no
+    ``eval/<condition>/`` columns.
+
+    Raises:
+        FileNotFoundError: ``csv_path`` does not exist.
+        ValueError: the CSV has no data rows.
+    """
+    data = read_metrics_csv(csv_path)
+    conditions = eval_conditions(list(data))
+    if set(conditions) <= {BASELINE} or "frames" not in data:
+        return None
+    logged = {m for probes in conditions.values() for cols in probes.values() for m in cols}
+    metrics = [
+        next(m for m in panel if m in logged) for panel in EVAL_PANELS if logged & set(panel)
+    ]
+    x = _fill_x_by_step(data, data["frames"])
+    fig, axes = _figure(1, len(metrics), width=4.0, height=3.2)
+    for ax, metric in zip(axes[0], metrics, strict=True):
+        for i, (cond, probes) in enumerate(conditions.items()):
+            for probe, style in (("oracle", "-"), (NO_ADAPTATION, "--")):
+                col = probes.get(probe, {}).get(metric)
+                label = cond if probe == "oracle" else None
+                if col is not None:
+                    _plot_xy(ax, x, data[col], color=f"C{i % 10}", ls=style, lw=1.2, label=label)
+        ax.set_title(metric)
+        ax.set_xlabel("frames")
+        ax.grid(True, alpha=0.3)
+    handles, labels = axes[0][0].get_legend_handles_labels()
+    if any(NO_ADAPTATION in p for p in conditions.values()):
+        from matplotlib.lines import Line2D
+
+        handles.append(Line2D([], [], color="grey", ls="--"))
+        labels.append("dashed: No Adaptation")
+    fig.legend(handles, labels, loc="outside right upper", fontsize="small")
+    return _save(fig, out_png, title)
+
+
+def _figure(rows: int, cols: int, width: float = 4.5, height: float = 3.0):
+    """A constrained-layout figure on the Agg canvas and its ``rows x cols`` axes."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(width * cols, height * rows), layout="constrained")
+    FigureCanvasAgg(fig)
+    return fig, fig.subplots(rows, cols, squeeze=False, sharex="col")
+
+
+def _plot_xy(ax, x: np.ndarray, y: np.ndarray, **style) -> bool:
+    """Plot the finite points of ``(x, y)`` in x order; False when there are none."""
+    ok = np.isfinite(x) & np.isfinite(y)
+    if ok.any():
+        order = np.argsort(x[ok], kind="stable")
+        ax.plot(x[ok][order], y[ok][order], **style)
+    return bool(ok.any())
+
+
+def _save(fig, out_png: str | os.PathLike, title: str | None) -> Path:
     if title:
         fig.suptitle(title)
     out_png = Path(out_png)

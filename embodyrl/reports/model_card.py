@@ -17,7 +17,7 @@ from typing import Any
 import yaml
 
 from embodyrl.checkpoint import load_checkpoint
-from embodyrl.eval.plots import plot_learning_curves
+from embodyrl.eval.plots import plot_eval_curves, plot_learning_curves
 from embodyrl.io import atomic_write
 from embodyrl.provenance import git_commit, lineage
 from embodyrl.reports.tables import (
@@ -57,6 +57,27 @@ def _lineage_lines(chain: list[dict[str, Any]]) -> list[str]:
         "",
     ]
     return lines
+
+
+def _eval_curve_lines(out: Path) -> list[str]:
+    """Write ``out/eval_curves.png`` from ``out/metrics.csv``'s periodic evaluation and return
+    the card's section embedding it (none when the run logged no ``eval/<condition>/``)."""
+    csv_path = out / "metrics.csv"
+    if not csv_path.is_file() or not plot_eval_curves(
+        csv_path, out / "eval_curves.png", title=f"{out.name}: periodic evaluation"
+    ):
+        return []
+    return [
+        "## Periodic evaluation during training, per condition",
+        "",
+        "From `metrics.csv` (`eval/<condition>/<metric>`; `eval/<metric>` is the nominal robot "
+        "under random commands): deterministic policy, the same trials at every evaluation "
+        "(how many, how long and how often: `eval:` in the config below), not the protocol "
+        "of the evaluation above. Dashed, where logged: No Adaptation.",
+        "",
+        "![periodic evaluation per condition](eval_curves.png)",
+        "",
+    ]
 
 
 def evaluation_lines(evaluation: Mapping[str, Any]) -> list[str]:
@@ -127,6 +148,7 @@ def render_card(out_dir: str | Path, state: Mapping[str, Any] | None = None) -> 
     ]
     if (out / "learning_curve.png").is_file():
         lines += ["## Learning curve", "", "![learning curve](learning_curve.png)", ""]
+    lines += _eval_curve_lines(out)
     videos = evaluation.get("videos", [])
     if videos:
         lines += ["## Videos (deterministic policy, trial 0 of each condition, real time)", ""]

@@ -1,6 +1,14 @@
 import pytest
 
-from embodyrl.eval.plots import plot_learning_curves
+from embodyrl.eval import plots
+from embodyrl.eval.descriptions import NOMINAL
+from embodyrl.eval.periodic import BASELINE, PROBE_SEGMENTS
+from embodyrl.eval.plots import (
+    eval_conditions,
+    plot_eval_curves,
+    plot_learning_curves,
+    read_metrics_csv,
+)
 from embodyrl.logging import RunLogger
 
 
@@ -56,3 +64,44 @@ def test_empty_csv_raises(tmp_path):
         plot_learning_curves(header_only, tmp_path / "c.png")
     with pytest.raises(FileNotFoundError):
         plot_learning_curves(tmp_path / "missing.csv", tmp_path / "c.png")
+
+
+def write_eval_csv(path, conditions=("fr_leg_0.3", "payload_5kg"), no_adaptation=True):
+    """A periodic-evaluation metrics.csv as the trainer writes it: a training row per step
+    and, every other step, an evaluation row without frames."""
+    metrics = ("survival", "return", "distance_m", "joint_speed_max")
+    prefixes = ["eval/", *(f"eval/{c}/" for c in conditions)]
+    if no_adaptation:
+        prefixes += [p + "no_adaptation/" for p in prefixes]
+    eval_cols = [p + m for p in prefixes for m in metrics]
+    lines = [",".join(["step", "frames", "train/episode_return", *eval_cols])]
+    for it in range(6):
+        lines.append(f"{it},{1000 * (it + 1)},{it}" + "," * len(eval_cols))
+        if it % 2 == 0:
+            lines.append(f"{it},,," + ",".join(str(0.1 * it + j) for j in range(len(eval_cols))))
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def test_eval_curves_per_condition(tmp_path):
+    csv_path = write_eval_csv(tmp_path / "metrics.csv")
+    assert (BASELINE, PROBE_SEGMENTS[NOMINAL]) == (plots.BASELINE, plots.NO_ADAPTATION + "/")
+    conditions = eval_conditions(read_metrics_csv(csv_path))
+    assert list(conditions) == ["nominal", "fr_leg_0.3", "payload_5kg"]
+    assert (
+        conditions["fr_leg_0.3"]["no_adaptation"]["return"]
+        == "eval/fr_leg_0.3/no_adaptation/return"
+    )
+    assert conditions["nominal"]["oracle"]["survival"] == "eval/survival"
+    out = plot_eval_curves(csv_path, tmp_path / "plots" / "eval_curves.png", title="run")
+    assert out == tmp_path / "plots" / "eval_curves.png"
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and out.stat().st_size > 1000
+    oracle_only = write_eval_csv(tmp_path / "oracle.csv", no_adaptation=False)
+    assert plot_eval_curves(oracle_only, tmp_path / "oracle.png").is_file()
+
+
+def test_no_eval_curves_without_condition_columns(tmp_path):
+    baseline_only = write_eval_csv(tmp_path / "baseline.csv", conditions=())
+    assert plot_eval_curves(baseline_only, tmp_path / "a.png") is None
+    assert plot_eval_curves(make_csv(tmp_path), tmp_path / "b.png") is None
+    assert not (tmp_path / "a.png").exists() and not (tmp_path / "b.png").exists()
