@@ -1,0 +1,275 @@
+"""Export a trained adapter run as an artifact folder with a model card (issue 12).
+
+:func:`export_adapter` copies a run's ``best.pt`` (as ``adapter.pt``), its ``metrics.csv`` and
+the dataset's ``card.json`` (as ``dataset_card.json``) into a folder and writes
+``training.json`` (what only the run folder knows: steps done, why training stopped, the
+approximate wall-clock, the notes); :func:`render_adapter_card` then builds ``MODEL_CARD.md``
+and ``learning_curve.png`` from the files in that folder only, so a card can be regenerated
+later. An ``eval.json`` there (an ``evaluate_locomotion`` export with the ``adaptive`` row)
+adds the closed-loop table. Every number comes from those files.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import shutil
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from embodyrl.checkpoint import load_checkpoint
+from embodyrl.data.dataset import CARD
+from embodyrl.eval.descriptions import ADAPTIVE
+from embodyrl.eval.plots import plot_learning_curves, read_metrics_csv
+from embodyrl.io import atomic_write, file_sha256
+from embodyrl.modules.adapters import load_adapter
+from embodyrl.provenance import git_commit
+from embodyrl.reports.model_card import evaluation_lines
+from embodyrl.reports.tables import markdown_table, nested
+from embodyrl.training.adapter_sl import BEST, LATEST
+
+__all__ = ["ADAPTER", "BASE_POLICY", "DATASET_CARD", "export_adapter", "render_adapter_card"]
+
+ADAPTER, DATASET_CARD, METRICS, TRAINING = (
+    "adapter.pt",
+    "dataset_card.json",
+    "metrics.csv",
+    "training.json",
+)
+MODEL_CARD, CURVE, EVAL = "MODEL_CARD.md", "learning_curve.png", "eval.json"
+#: The committed base policy the card compares the dataset's base policy with.
+BASE_POLICY = "artifacts/ppo_urma_embodiment/policy.pt"
+RMSE = "val/rmse_"
+#: ``recipes/adapter_sl.py`` config entries that do not change what is trained.
+NOT_TRAINING = ("logging", "run_name", "resume", "hydra")
+
+
+def _stop_reason(latest: Mapping[str, Any]) -> str:
+    """Why training ended, from ``latest.pt`` (``train_adapter`` does not record it)."""
+    t = latest["config"]["train"]
+    if latest["step"] >= t["max_steps"]:
+        return "max_steps"
+    if latest["bad_evals"] >= t["patience"]:
+        return "early_stopping"
+    if t.get("max_minutes"):
+        return "max_minutes (or interrupted)"
+    return "interrupted"
+
+
+def export_adapter(run_dir: str | Path, out_dir: str | Path, notes: str = "") -> Path:
+    """Copy the run's adapter, metrics and dataset card into ``out_dir``, write
+    ``training.json`` and render the card. Returns the card's path.
+
+    Raises:
+        FileNotFoundError: the run folder, its ``best.pt`` / ``metrics.csv`` or the dataset
+            card recorded in ``best.pt`` is missing (the message names the path).
+    """
+    run, out = Path(run_dir), Path(out_dir)
+    if not run.is_dir():
+        raise FileNotFoundError(f"run folder not found: {run}")
+    best = run / BEST
+    if not best.is_file():
+        raise FileNotFoundError(
+            f"{best} not found: the run has not finished a validation yet (train it longer)"
+        )
+    metrics = run / METRICS
+    if not metrics.is_file():
+        raise FileNotFoundError(f"metrics CSV not found: {metrics}")
+    state = load_checkpoint(best)
+    card = Path(state["dataset"]["path"]) / CARD
+    if not card.is_file():
+        raise FileNotFoundError(
+            f"dataset card not found: {card} (the dataset path recorded in {best}); "
+            "export where the dataset is, or restore it there"
+        )
+    latest = load_checkpoint(run / LATEST) if (run / LATEST).is_file() else state
+    started = run / "config.yaml"  # written when the run started, kept on resume
+    end = (run / LATEST if (run / LATEST).is_file() else best).stat().st_mtime
+    training = {
+        "source_run": str(run),
+        "exported_at": git_commit(),
+        "notes": notes,
+        "steps": int(latest["step"]),
+        "stopped": _stop_reason(latest),
+        "bad_evals": int(latest["bad_evals"]),
+        "wall_clock_s": round(end - started.stat().st_mtime, 1) if started.is_file() else None,
+    }
+    out.mkdir(parents=True, exist_ok=True)
+    shutil.copyfile(best, out / ADAPTER)
+    shutil.copyfile(metrics, out / METRICS)
+    shutil.copyfile(card, out / DATASET_CARD)
+    atomic_write(out / TRAINING, json.dumps(training, indent=2))
+    return render_adapter_card(out)
+
+
+def _groups(metrics: Mapping[str, Any]) -> list[str]:
+    """Target groups of a checkpoint's validation metrics, in logged order."""
+    return [
+        k[len(RMSE) : -len("_norm")]
+        for k in metrics
+        if k.startswith(RMSE) and k.endswith("_norm") and k != f"{RMSE}all_norm"
+    ]
+
+
+def _overrides(prefix: str, value: Any) -> list[str]:
+    """Hydra command-line overrides that set ``prefix`` to ``value`` (dicts flattened)."""
+    if isinstance(value, Mapping):
+        return [o for k, v in value.items() for o in _overrides(f"{prefix}.{k}", v)]
+    return [f"{prefix}={json.dumps(value, separators=(',', ':'))}"]
+
+
+def _collect_command(config: Mapping[str, Any]) -> str:
+    parts = []
+    for key, value in config.items():
+        if isinstance(value, Mapping):
+            parts += [f"++{o}" for o in _overrides(key, value)]  # may add keys, e.g. env.*
+        else:
+            parts += _overrides(key, value)
+    return "python recipes/collect.py " + " ".join(parts).replace('"', "")
+
+
+def _train_command(config: Mapping[str, Any]) -> str:
+    parts = []
+    for key, value in config.items():
+        if key not in NOT_TRAINING:
+            parts += _overrides(key, value)
+    return "python recipes/adapter_sl.py " + " ".join(parts).replace('"', "")
+
+
+def _sha_line(label: str, path: str | Path, expected: str) -> str:
+    path = Path(path)
+    if not path.is_file():
+        return f"- {label} `{path}`: not found at render time"
+    actual = file_sha256(path)
+    verdict = "matches" if actual == expected else f"does **not** match (sha256 `{actual}`)"
+    return f"- {label} `{path}` {verdict}"
+
+
+def _eval_lines(out: Path, evaluation: Mapping[str, Any]) -> list[str]:
+    results = nested(evaluation.get("results", {}))
+    if not any(ADAPTIVE in rows for rows in results.values()):
+        return ["## Closed-loop evaluation", "", f"`{EVAL}` holds no adaptive row: not shown.", ""]
+    adapter = (evaluation.get("protocol") or {}).get("adapter") or {}
+    md5 = hashlib.md5((out / ADAPTER).read_bytes()).hexdigest()
+    same = adapter.get("checkpoint_md5") == md5
+    which = (
+        f"evaluated adapter `{adapter.get('checkpoint', '?')}` (md5 "
+        f"{str(adapter.get('checkpoint_md5'))[:12]}) "
+        + ("is this card's `adapter.pt`" if same else "is **not** this card's `adapter.pt`")
+    )
+    return ["## Closed-loop evaluation", "", f"From `{EVAL}`; {which}.", "",
+            *evaluation_lines(evaluation), ""]  # fmt: skip
+
+
+def render_adapter_card(out_dir: str | Path, base_policy: str | Path = BASE_POLICY) -> Path:
+    """Write ``out_dir/MODEL_CARD.md`` and ``out_dir/learning_curve.png`` from the files of
+    ``out_dir`` (``adapter.pt``, ``metrics.csv``, ``dataset_card.json``, ``training.json``,
+    optionally ``eval.json``); ``base_policy``'s sha256 is compared with the dataset's base
+    policy at render time. Returns the card's path."""
+    out = Path(out_dir)
+    for name in (ADAPTER, METRICS, DATASET_CARD, TRAINING):
+        if not (out / name).is_file():
+            raise FileNotFoundError(f"{out / name} not found (export the run first)")
+    module, state = load_adapter(out / ADAPTER)
+    data = json.loads((out / DATASET_CARD).read_text())
+    training = json.loads((out / TRAINING).read_text())
+    a, metrics, cfg = state["adapter_config"], state["metrics"], state["config"]
+    params = sum(p.numel() for p in module.module.parameters())
+    groups = _groups(metrics)
+    curve = read_metrics_csv(out / METRICS)
+    keys = [f"{RMSE}{g}_norm" for g in groups] + [f"{RMSE}all_norm", "train/loss"]
+    plot_learning_curves(
+        out / METRICS, out / CURVE, y_keys=[k for k in keys if k in curve], x_keys=("step",),
+        title=out.name,
+    )  # fmt: skip
+    rows = [
+        [g, f"{metrics[f'{RMSE}{g}_norm']:.4e}", f"{metrics.get(f'{RMSE}{g}', float('nan')):.4e}"]
+        for g in groups
+    ]
+    rows.append(["all", f"{metrics[f'{RMSE}all_norm']:.4e}", "-"])
+    counts, split, grid = data["counts"], data["split"], data["grid"]
+    base = data["base_policy"]
+    wall = training.get("wall_clock_s")
+    lines = [
+        f"# Adapter card: {out.name}",
+        "",
+        "<!-- generated by embodyrl.reports.adapter_card.render_adapter_card from the files "
+        "in this folder (recipes/export_adapter.py) -->",
+        "",
+        training.get("notes", ""),
+        "",
+        "## Adapter",
+        "",
+        f"- representation: **{a['representation']}**, temporal encoder: **{a['encoder']}**, "
+        f"window T = {a['window']} steps",
+        f"- parameters: {params:,} (`{ADAPTER}`, {(out / ADAPTER).stat().st_size / 2**10:.0f} "
+        "KiB; load with `embodyrl.modules.adapters.load_adapter`)",
+        "- sizes (`AdapterConfig`): " + ", ".join(f"{k}={v}" for k, v in a.items()),
+        "- features: "
+        + ", ".join(state.get("features", {}).get("names", []))
+        + " (scales: "
+        + ", ".join(f"{k}={v}" for k, v in state.get("features", {}).items() if k != "names")
+        + ")",
+        "",
+        f"## Validation RMSE of `{ADAPTER}` (best, step {state['step']})",
+        "",
+        *markdown_table(["group", "RMSE (normalised)", "RMSE (description units)"], rows),
+        "",
+        "Normalised: per (joint, channel) by the training split's mean and std, as the loss "
+        "sees it; `all` (over every normalised channel) picked the best checkpoint.",
+        "",
+        "## Training",
+        "",
+        f"- steps: {training['steps']:,} of max_steps={cfg['train']['max_steps']:,}; "
+        f"stopped by **{training['stopped']}** ({training['bad_evals']} validations without "
+        f"a new best, patience {cfg['train']['patience']})",
+        "- wall-clock: "
+        + (f"{wall:.0f} s ({wall / 60:.1f} min)" if wall is not None else "not known")
+        + " (approximate: from the run's config.yaml to its last checkpoint, pauses between "
+        "resumes included)",
+        *[f"- trained at commit `{c}`" for c in state.get("commits", [])],
+        f"- exported from `{training['source_run']}` at commit `{training['exported_at']}`",
+        "",
+        "![learning curve](learning_curve.png)",
+        "",
+        "## Dataset",
+        "",
+        f"- `{cfg['dataset']}`; card `{DATASET_CARD}` sha256 `{file_sha256(out / DATASET_CARD)}`",
+        f"- acting policy: {data['config']['policy']}; trajectories: "
+        f"{counts['trajectories_finished']:,} of {counts['trajectories_planned']:,} planned, "
+        f"{data['steps_per_trajectory']:,} steps each ({counts['steps_finished']:,} steps)",
+        f"- split (val_fraction={data['config']['val_fraction']}): "
+        + ", ".join(
+            f"{s} {counts[s]['trajectories']:,} trajectories / {counts[s]['steps']:,} steps"
+            for s in split
+        ),
+        f"- grid: joint-limit scales {grid['joint_limit_scales']} x trunk-mass offsets "
+        f"{grid['trunk_mass_offsets_kg']} kg, legs {grid['legs']}; {grid['rule']}",
+        "- nuisance terms: " + (", ".join(f"`{k}`" for k in data["nuisance_terms"]) or "none"),
+        *[f"- collected at commit `{c}`" for c in data.get("commits", [])],
+        *(
+            [f"- **the dataset grew since training**: the adapter saw {state['dataset']['counts']}"]
+            if state["dataset"]["counts"] != counts
+            else []
+        ),
+        "",
+        "## Base policy",
+        "",
+        f"- dataset's base policy: `{base['path']}`, sha256 `{base['sha256']}`",
+        _sha_line("committed", base_policy, base["sha256"]),
+        "",
+        "## Reproduce",
+        "",
+        "```bash",
+        _collect_command(data["config"]),
+        _train_command(cfg),
+        "```",
+        "",
+    ]
+    if (out / EVAL).is_file():
+        lines += _eval_lines(out, json.loads((out / EVAL).read_text()))
+    lines += ["## Config", "", "```yaml", yaml.safe_dump(cfg, sort_keys=False), "```", ""]
+    return atomic_write(out / MODEL_CARD, "\n".join(lines))
