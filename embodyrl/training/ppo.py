@@ -9,7 +9,6 @@ updates), log, evaluate (the evaluator object the recipe built), save. The run's
 
 from __future__ import annotations
 
-import signal
 import tempfile
 import time
 from collections.abc import Callable
@@ -33,6 +32,7 @@ from embodyrl.modules import URMAConfig, make_urma_actor, make_urma_critic
 from embodyrl.tasks.factory import make_env
 from embodyrl.training.autocast import Autocast, resolve_bf16
 from embodyrl.training.config import TrainConfig
+from embodyrl.training.interrupts import Interrupts
 from embodyrl.training.lr_schedule import LearningRateSchedule
 from embodyrl.training.metrics import BlowupMonitor, batch_metrics
 from embodyrl.training.resume import check_resume_config
@@ -164,7 +164,7 @@ class PPOTrainer:
             return {}
         counters = self.counters
         wall0, start = counters["wall_clock_s"], time.perf_counter()
-        previous_sigterm = signal.signal(signal.SIGTERM, _raise_keyboard_interrupt)
+        interrupts = Interrupts().install()
         bar = tqdm(total=self.cfg.total_frames, initial=counters["frames"], unit="frame")
         metrics: dict[str, float] = {}
         unlogged = None  # an iteration counted but not yet logged (interrupted during eval)
@@ -174,14 +174,16 @@ class PPOTrainer:
             t0 = time.perf_counter()
             for data in self.collector:  # collect
                 collect_s, t1 = time.perf_counter() - t0, time.perf_counter()
-                metrics = unlogged = self._learn(data)  # learn
-                learn_s = time.perf_counter() - t1
-                counters["iteration"] += 1
-                counters["frames"] += data.numel()
-                counters["wall_clock_s"] = wall0 + time.perf_counter() - start
-                self.schedule.after_iteration(counters["frames"] / self.cfg.total_frames)
-                it = counters["iteration"]
-                metrics.update(self._batch_stats(data, collect_s, learn_s, it))  # log
+                with interrupts.protected():  # a signal here waits for the whole iteration
+                    metrics = unlogged = self._learn(data)  # learn
+                    learn_s = time.perf_counter() - t1
+                    counters["iteration"] += 1
+                    counters["frames"] += data.numel()
+                    counters["wall_clock_s"] = wall0 + time.perf_counter() - start
+                    self.schedule.after_iteration(counters["frames"] / self.cfg.total_frames)
+                    it = counters["iteration"]
+                    metrics.update(self._batch_stats(data, collect_s, learn_s, it))  # log
+                interrupts.check()
                 metrics.update(self._evaluate(it))  # evaluate
                 self._log(metrics)
                 unlogged = None
@@ -199,12 +201,12 @@ class PPOTrainer:
             save_on_exit = False  # the disk refused the last save: do not try it twice
             raise
         finally:
-            signal.signal(signal.SIGTERM, previous_sigterm)
+            interrupts.restore()
             bar.close()
-            if unlogged is not None:
+            if unlogged is not None and not interrupts.forced:
                 self._log(unlogged)
             try:
-                if save_on_exit:
+                if save_on_exit and not interrupts.forced:  # forced: keep the last whole save
                     self.save()
             finally:
                 self.collector.shutdown()
@@ -279,7 +281,3 @@ def _checkpoint_dir(run_dir: Path, keep_last: int) -> CheckpointManager:
         return manager
     except OSError as e:
         raise CheckpointError(f"run folder {run_dir} is not writable: {e.strerror or e}") from None
-
-
-def _raise_keyboard_interrupt(signum, frame) -> None:
-    raise KeyboardInterrupt
