@@ -1,7 +1,7 @@
 """Write the runs table's data (``runs.json``) from artifact folders and print the table.
 
 python recipes/runs_table.py artifacts/ppo_urma_nominal artifacts/ppo_urma_embodiment_v1 \
-    artifacts/ppo_urma_base_wip --out artifacts/runs/runs.json
+    artifacts/ppo_urma_base_wip --out artifacts/base_policy_runs/runs.json
 
 ``python recipes/render_results.py`` then fills docs/results.md's ``runs:runs`` section from it.
 """
