@@ -14,9 +14,14 @@ ROOT = Path(__file__).resolve().parents[2]
 FIXTURE = torch.load(ROOT / "tests/fixtures/policy_actions.pt", weights_only=True)
 
 
-@pytest.mark.parametrize("name", ["ppo_urma_nominal", "ppo_urma_embodiment"])
+# fixture entry -> the artifact folder holding those weights now (the v1 embodiment policy moved
+# to ppo_urma_embodiment_v1 when the issue-11 base policy took its place)
+FOLDERS = {"ppo_urma_nominal": "ppo_urma_nominal", "ppo_urma_embodiment": "ppo_urma_embodiment_v1"}
+
+
+@pytest.mark.parametrize("name", sorted(FOLDERS))
 def test_committed_policy_actions_are_bit_identical(name):
-    policy, _ = load_policy(ROOT / "artifacts" / name / "policy.pt")
+    policy, _ = load_policy(ROOT / "artifacts" / FOLDERS[name] / "policy.pt")
     obs = TensorDict(FIXTURE["observations"], batch_size=[48])
     with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
         out = policy(obs)
