@@ -248,7 +248,13 @@ def render_adapter_card(out_dir: str | Path, base_policy: str | Path = BASE_POLI
         ),
         f"- grid: joint-limit scales {grid['joint_limit_scales']} x trunk-mass offsets "
         f"{grid['trunk_mass_offsets_kg']} kg, legs {grid['legs']}; {grid['rule']}",
-        "- nuisance terms: " + (", ".join(f"`{k}`" for k in data["nuisance_terms"]) or "none"),
+        "- nuisance terms (friction, gains, strength, pushes, gravity, offsets): the embodiment "
+        "randomisation's defaults at full range (no curriculum)"
+        + (
+            "; overridden: " + ", ".join(f"`{k}`" for k in data["nuisance_terms"])
+            if data["nuisance_terms"]
+            else "; the base policy's training config overrides none of them"
+        ),
         *[f"- collected at commit `{c}`" for c in data.get("commits", [])],
         *(
             [f"- **the dataset grew since training**: the adapter saw {state['dataset']['counts']}"]
