@@ -10,6 +10,8 @@ eval_conditions: [hardware, nominal_commands, locked_legs]
 descriptions: [true, nominal]  # true (Oracle), nominal (No Adaptation) or a condition's name
 adapter: null             # an adapter checkpoint: adds the adaptive policy's row (`adaptive`);
                           # with descriptions=[] that row only (same trials as the others)
+adapter_body: estimate    # estimate | nominal: feed the canonical body description instead of the
+                          # adapter's trunk-mass estimate (ablation: the joint estimates alone)
 trials: 100               # trials (envs) per condition, each its own draw from the band
 num_steps: null           # default: one full episode (1000 steps, 20 s)
 seed: 123                 # seeds the band's draws, sensor noise and random commands

@@ -87,6 +87,10 @@ EST_BODY_DESCRIPTION = (ESTIMATE, "body_description")
 EST_JOINT_DESCRIPTION = (ESTIMATE, "joint_description")
 """Explicit adaptive policy: the full joint description it feeds E_lat [N, J, 13]."""
 
+FED_BODY_DESCRIPTION = (ESTIMATE, "body_description_fed")
+"""Adaptive policy with ``body="nominal"``: the canonical Go2's body description it feeds the
+frozen policy in place of the estimate [N, 1] (the estimate stays under its own key)."""
+
 
 def reward_term(name: str) -> tuple[str, str]:
     """Key of one reward term, e.g. ``reward_term("tracking_xy")``."""

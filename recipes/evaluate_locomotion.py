@@ -74,7 +74,9 @@ def main(cfg: DictConfig) -> None:
     descriptions = [description_name(d) for d in to_plain(cfg.descriptions)]
     adaptive = None
     if cfg.adapter:
-        adaptive, states = load_adaptive_probe(cfg.checkpoint, cfg.adapter, env_cfg)
+        adaptive, states = load_adaptive_probe(
+            cfg.checkpoint, cfg.adapter, env_cfg, body=cfg.adapter_body
+        )
         descriptions += [] if ADAPTIVE in descriptions else [ADAPTIVE]
     run_dir = Path(HydraConfig.get().runtime.output_dir)
     out_dir = Path(cfg.export_dir) if cfg.export_dir else run_dir
@@ -96,6 +98,7 @@ def main(cfg: DictConfig) -> None:
             "checkpoint_md5": hashlib.md5(Path(cfg.adapter).read_bytes()).hexdigest(),
             "config": states["adapter"]["adapter_config"],
             "features": states["adapter"].get("features"),
+            "body": cfg.adapter_body,
         }
     partial: dict = {}
 

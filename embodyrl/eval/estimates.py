@@ -88,7 +88,11 @@ class AdaptiveProbe:
 
 
 def load_adaptive_probe(
-    policy_checkpoint: str | Path, adapter_checkpoint: str | Path, env_cfg: dict | None
+    policy_checkpoint: str | Path,
+    adapter_checkpoint: str | Path,
+    env_cfg: dict | None,
+    *,
+    body: str = "estimate",
 ) -> tuple[AdaptiveProbe, dict]:
     """(the probe, ``{"policy": state, "adapter": state}``) from the two checkpoints.
 
@@ -97,7 +101,7 @@ def load_adaptive_probe(
     policy is evaluated in (``env_cfg``), are a ``ValueError`` naming both. A checkpoint that
     records no features (made outside ``train_adapter``) is taken to use the env's.
     """
-    actor, states = load_adaptive_policy(policy_checkpoint, adapter_checkpoint)
+    actor, states = load_adaptive_policy(policy_checkpoint, adapter_checkpoint, body=body)
     adapter = states["adapter"]
     features = adapter.get("features") or {}
     if list(features.get("names", FEATURE_NAMES)) != list(FEATURE_NAMES):

@@ -33,6 +33,7 @@ from embodyrl.keys import (
     EST_JOINT_DESCRIPTION,
     EST_JOINT_LATENT,
     EST_JOINT_PARAMS,
+    FED_BODY_DESCRIPTION,
     JOINT_STATE,
     LOC,
     SCALE,
@@ -62,6 +63,23 @@ class ExplicitDescription(nn.Module):
         return base.index_copy(-1, self.columns, params.to(base.dtype))
 
 
+class CanonicalBody(nn.Module):
+    """The canonical Go2's body description, broadcast to the batch of ``like`` [..., 1]."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        _, body = describe(Embodiment.go2(1), go2_structure())
+        self.register_buffer("value", body[0].clone())
+
+    def forward(self, like: torch.Tensor) -> torch.Tensor:
+        return self.value.expand(*like.shape[:-1], self.value.shape[-1]).to(like.dtype)
+
+
+#: What the frozen policy is told about the body: the adapter's estimate, or the canonical
+#: Go2's (an ablation: the joint estimates alone).
+BODY_SOURCES = ("estimate", "nominal")
+
+
 def _adapter_net(adapter: TensorDictModule) -> Adapter:
     net = getattr(adapter, "module", None)
     if not isinstance(net, Adapter):
@@ -75,7 +93,7 @@ def _frozen(module: nn.Module) -> nn.Module:
 
 
 def make_adaptive_policy(
-    policy: ProbabilisticActor, adapter: TensorDictModule
+    policy: ProbabilisticActor, adapter: TensorDictModule, *, body: str = "estimate"
 ) -> ProbabilisticActor:
     """history -> ``adapter`` -> frozen copy of ``policy``, as one ProbabilisticActor.
 
@@ -83,12 +101,23 @@ def make_adaptive_policy(
     ``adapter`` a module from :func:`~embodyrl.modules.adapters.make_adapter`. An explicit
     adapter's estimate is completed into a full description and encoded by the frozen E_lat;
     a latent adapter's estimate goes to the frozen decoder directly (E_lat skipped).
+    ``body="nominal"`` feeds the canonical Go2's body description instead of the adapter's
+    trunk-mass estimate (written to ``FED_BODY_DESCRIPTION``; the estimate is still logged).
     """
+    if body not in BODY_SOURCES:
+        raise ValueError(f"body={body!r}; allowed: {list(BODY_SOURCES)}")
     net = _adapter_net(adapter)
     encoder, core = split_actor(policy)
     core_net = _frozen(core.module)
-    latent_in = [EST_JOINT_LATENT, EST_BODY_DESCRIPTION, JOINT_STATE, BODY_STATE]
+    body_key = EST_BODY_DESCRIPTION if body == "estimate" else FED_BODY_DESCRIPTION
+    latent_in = [EST_JOINT_LATENT, body_key, JOINT_STATE, BODY_STATE]
     steps: list[TensorDictModule] = [adapter]
+    if body == "nominal":
+        steps.append(
+            TensorDictModule(
+                CanonicalBody(), in_keys=[EST_BODY_DESCRIPTION], out_keys=[FED_BODY_DESCRIPTION]
+            )
+        )
     estimates = [EST_BODY_DESCRIPTION, EST_JOINT_LATENT]
     if net.cfg.representation == "explicit":
         if encoder is None:
@@ -128,7 +157,7 @@ def make_adaptive_policy(
 
 
 def load_adaptive_policy(
-    policy_checkpoint: str | Path, adapter_checkpoint: str | Path
+    policy_checkpoint: str | Path, adapter_checkpoint: str | Path, *, body: str = "estimate"
 ) -> tuple[ProbabilisticActor, dict]:
     """(the adaptive policy in eval mode, ``{"policy": state, "adapter": state}``).
 
@@ -145,5 +174,5 @@ def load_adaptive_policy(
                 f"latent adapter {adapter_checkpoint} was trained on the latents of base policy "
                 f"sha256 {trained_on}, but {policy_checkpoint} has sha256 {given}"
             )
-    actor = make_adaptive_policy(policy, adapter).eval()
+    actor = make_adaptive_policy(policy, adapter, body=body).eval()
     return actor, {"policy": policy_state, "adapter": adapter_state}

@@ -139,3 +139,29 @@ def test_loader_checks_the_latent_adapters_base_policy(tmp_path):
         ValueError, match="5-dim latents but the policy's decoder takes latent_dim=32"
     ):
         load_adaptive_policy(POLICY, tmp_path / "wrong.pt")
+
+
+def test_a_nominal_body_ignores_the_mass_estimate_and_a_bad_source_is_refused():
+    torch.manual_seed(0)
+    policy = make_urma_actor(URMA)
+    adapter = make_adapter(AdapterConfig("explicit", latent_dim=URMA.latent_dim, **SMALL))
+    env = _env(randomized=False)
+    td = env.reset()
+    td = env.rand_step(td)["next"]
+    acts = {}
+    for body in ("estimate", "nominal"):
+        actor = make_adaptive_policy(policy, adapter, body=body)
+        with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
+            before = actor(td.clone())
+            with torch.no_grad():  # move only the trunk-mass head's output
+                adapter.module.global_head[-1].bias.add_(3.0)
+            after = actor(td.clone())
+            adapter.module.global_head[-1].bias.sub_(3.0)
+        acts[body] = (before, after)
+    est_before, est_after = acts["estimate"]
+    assert not torch.equal(est_before["loc"], est_after["loc"])  # the estimate is used
+    nom_before, nom_after = acts["nominal"]
+    assert torch.equal(nom_before["loc"], nom_after["loc"])  # the estimate is not used
+    assert not torch.equal(nom_before[EST_BODY_DESCRIPTION], nom_after[EST_BODY_DESCRIPTION])
+    with pytest.raises(ValueError, match="body='truth'; allowed"):
+        make_adaptive_policy(policy, adapter, body="truth")
