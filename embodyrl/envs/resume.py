@@ -27,8 +27,11 @@ _TENSORS = {
     "penalty_scale": "_penalty_scale",
     "heading_target": "_heading_target",
 }
-#: Entries a state saved before they existed may lack; the loader derives them instead.
-_ADDED_LATER = {"heading_target"}
+#: Entries a state saved before they existed may lack -> how the loader derives them instead
+#: (called after the physics state is restored).
+_ADDED_LATER = {
+    "heading_target": lambda env: yaw_of(env.sim.qpos[:, 3:7]).clone(),  # hold today's heading
+}
 
 
 class EnvStateMixin:
@@ -56,8 +59,11 @@ class EnvStateMixin:
             raise ValueError(f"env state lacks embodiment fields {missing}")
         for name in FIELDS:
             check_field(name, state["body"][name])
+        missing = sorted(set(_TENSORS) - set(state) - set(_ADDED_LATER))
+        if missing:
+            raise ValueError(f"env state lacks {missing}")
         for name, attr in _TENSORS.items():
-            if name in _ADDED_LATER and name not in state:
+            if name not in state:
                 continue
             value = torch.as_tensor(state[name])
             if value.shape != getattr(self, attr).shape:
@@ -70,9 +76,7 @@ class EnvStateMixin:
         self._write_embodiment(torch.arange(self.num_envs), FIELDS)
         self.sim.load_state_dict(state["sim"])
         for name, attr in _TENSORS.items():
-            if name in state:
-                setattr(self, attr, torch.as_tensor(state[name]).clone())
-        if "heading_target" not in state:  # saved before the heading term: hold today's heading
-            self._heading_target = yaw_of(self.sim.qpos[:, 3:7]).clone()
+            value = state[name] if name in state else _ADDED_LATER[name](self)
+            setattr(self, attr, torch.as_tensor(value).clone())
         self.blowup_count = int(state["blowup_count"])
         self._rng.set_state(torch.as_tensor(state["rng"], dtype=torch.uint8))

@@ -43,11 +43,16 @@ from embodyrl.modules.loading import load_policy
 from embodyrl.modules.urma import split_actor
 
 
+def canonical_description() -> tuple[torch.Tensor, torch.Tensor]:
+    """The nominal Go2's (joint description [J, 13], body description [1])."""
+    joint, body = describe(Embodiment.go2(1), go2_structure())
+    return joint[0], body[0]
+
+
 def canonical_joint_description() -> torch.Tensor:
     """The nominal Go2's joint description [J, 13]: the fixed columns an explicit estimate
     is completed with."""
-    joint, _ = describe(Embodiment.go2(1), go2_structure())
-    return joint[0]
+    return canonical_description()[0]
 
 
 class ExplicitDescription(nn.Module):
@@ -68,8 +73,7 @@ class CanonicalBody(nn.Module):
 
     def __init__(self) -> None:
         super().__init__()
-        _, body = describe(Embodiment.go2(1), go2_structure())
-        self.register_buffer("value", body[0].clone())
+        self.register_buffer("value", canonical_description()[1].clone())
 
     def forward(self, like: torch.Tensor) -> torch.Tensor:
         return self.value.expand(*like.shape[:-1], self.value.shape[-1]).to(like.dtype)
