@@ -62,6 +62,7 @@ DEFAULT_REWARD_SCALES: dict[str, float] = {
     "roll_pitch_rate": -0.05,
     "hardware_joint_speed": 0.0,
     "heading": 0.0,
+    "heading_drift": 0.0,
 }
 
 
@@ -181,6 +182,9 @@ class Go2EnvConfig:
     # False: a scaled joint range is only the joint's physical limit (targets keep the full
     # mechanical range and press the joint against its limit, as on the paper's hardware).
     clamp_targets_to_joint_range: bool = True
+    # True: the critic's privileged observation also carries the world-frame heading drift
+    # (sin e, 1 - cos e), so the value of a drifting state is observable to it.
+    privileged_heading: bool = False
     commands: CommandConfig = field(default_factory=CommandConfig)
     rewards: RewardConfig = field(default_factory=RewardConfig)
     obs_scales: ObservationScales = field(default_factory=ObservationScales)
@@ -200,6 +204,7 @@ class Go2EnvConfig:
         check_number("fall_height", self.fall_height, 0.0, 1.0)
         check_number("init_height_clearance", self.init_height_clearance, 0.0, 0.5)
         check_bool("clamp_targets_to_joint_range", self.clamp_targets_to_joint_range)
+        check_bool("privileged_heading", self.privileged_heading)
         if self.terminate_above_joint_speed is not None:
             check_number(
                 "terminate_above_joint_speed", self.terminate_above_joint_speed, 0.0, low_open=True

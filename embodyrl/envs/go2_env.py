@@ -121,7 +121,12 @@ class Go2Env(EnvStateMixin, EnvBase):
     # ------------------------------------------------------------------ specs
     def _make_specs(self) -> None:
         n, j, f = self.num_envs, self.num_joints, len(go2.LEG_NAMES)
-        self.observation_spec = obs.observation_spec(n, j, f, active(self.cfg.rewards))
+        privileged_dim = obs.PRIVILEGED_DIM + (
+            obs.PRIVILEGED_HEADING_DIM if self.cfg.privileged_heading else 0
+        )
+        self.observation_spec = obs.observation_spec(
+            n, j, f, active(self.cfg.rewards), privileged_dim
+        )
         clip = self.cfg.action_clip
         self.action_spec = Bounded(-clip, clip, shape=(n, j), dtype=torch.float32)
         self.reward_spec = Unbounded(shape=(n, 1), dtype=torch.float32)
@@ -373,6 +378,11 @@ class Go2Env(EnvStateMixin, EnvBase):
         s = self.cfg.obs_scales
         measured = self._noise.apply(kin, self._rng)
         joint_desc, body_desc = (d.clone() for d in self.description())  # callers may edit obs
+        drift = (
+            wrap_angle(yaw_of(self.sim.qpos[:, 3:7]) - self._heading_target)
+            if self.cfg.privileged_heading
+            else None
+        )
         return TensorDict(
             {
                 keys.EMBODIMENT: {
@@ -383,7 +393,7 @@ class Go2Env(EnvStateMixin, EnvBase):
                     measured, self.body.nominal, self._prev_action, s
                 ),
                 keys.BODY_STATE: obs.body_state(measured, self.command, self._command_scale, s),
-                keys.PRIVILEGED: obs.privileged(kin, self._foot_contact, s),
+                keys.PRIVILEGED: obs.privileged(kin, self._foot_contact, s, drift),
                 keys.COMMAND: self.command.clone(),
                 keys.FOOT_CONTACT: self._foot_contact.clone(),
                 keys.STEP_COUNT: self._step_count.unsqueeze(-1).clone(),

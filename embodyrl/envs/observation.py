@@ -20,6 +20,8 @@ JOINT_STATE_DIM = 3
 BODY_STATE_DIM = 9
 #: Privileged width: body-frame linear velocity (3) x lin_vel, height (1), foot contacts (4).
 PRIVILEGED_DIM = 8
+#: Optional privileged heading drift (``privileged_heading``): sin e, 1 - cos e (0 at e = 0).
+PRIVILEGED_HEADING_DIM = 2
 
 
 def joint_state(
@@ -49,20 +51,26 @@ def body_state(
 
 
 def privileged(
-    kin: dict[str, torch.Tensor], foot_contact: torch.Tensor, scales: ObservationScales
+    kin: dict[str, torch.Tensor],
+    foot_contact: torch.Tensor,
+    scales: ObservationScales,
+    heading_error: torch.Tensor | None = None,
 ) -> torch.Tensor:
-    """[N, PRIVILEGED_DIM] (noise-free: the critic's truth)."""
-    return torch.cat(
-        [
-            kin["lin_vel"] * scales.lin_vel,
-            kin["height"].unsqueeze(-1),
-            foot_contact.to(torch.float32),
-        ],
-        dim=-1,
-    )
+    """[N, PRIVILEGED_DIM (+ PRIVILEGED_HEADING_DIM with ``heading_error``)] (noise-free: the
+    critic's truth)."""
+    parts = [
+        kin["lin_vel"] * scales.lin_vel,
+        kin["height"].unsqueeze(-1),
+        foot_contact.to(torch.float32),
+    ]
+    if heading_error is not None:
+        parts += [heading_error.sin().unsqueeze(-1), (1.0 - heading_error.cos()).unsqueeze(-1)]
+    return torch.cat(parts, dim=-1)
 
 
-def observation_spec(n: int, j: int, f: int, reward_terms: Iterable[str]) -> Composite:
+def observation_spec(
+    n: int, j: int, f: int, reward_terms: Iterable[str], privileged_dim: int = PRIVILEGED_DIM
+) -> Composite:
     """The env's observation spec for ``n`` envs, ``j`` joints, ``f`` feet (docs/interfaces.md)."""
     vec = lambda *shape: Unbounded(shape=(n, *shape), dtype=torch.float32)  # noqa: E731
     return Composite(
@@ -76,7 +84,7 @@ def observation_spec(n: int, j: int, f: int, reward_terms: Iterable[str]) -> Com
             ),
             keys.JOINT_STATE: vec(j, JOINT_STATE_DIM),
             keys.BODY_STATE: vec(BODY_STATE_DIM),
-            keys.PRIVILEGED: vec(PRIVILEGED_DIM),
+            keys.PRIVILEGED: vec(privileged_dim),
             keys.COMMAND: vec(3),
             keys.FOOT_CONTACT: Categorical(2, shape=(n, f), dtype=torch.bool),
             keys.STEP_COUNT: Unbounded(shape=(n, 1), dtype=torch.long),

@@ -59,6 +59,13 @@ def heading(s: StepState, cfg: RewardConfig) -> torch.Tensor:
     return torch.exp(-s.heading_error.square() / cfg.heading_sigma)
 
 
+def heading_drift(s: StepState, cfg: RewardConfig) -> torch.Tensor:
+    """|e| (rad), the same drift as ``heading``, for a negative scale: its gradient does not
+    vanish far from the target, so a circling robot is still pulled back (``heading``'s kernel
+    is ~0 beyond 0.5 rad)."""
+    return s.heading_error.abs()
+
+
 def pitch_roll(s: StepState, cfg: RewardConfig) -> torch.Tensor:
     """Squared tilt angle of the trunk (roll^2 + pitch^2 for small angles)."""
     return torch.acos((-s.projected_gravity[:, 2]).clamp(-1.0, 1.0)).square()
@@ -139,6 +146,7 @@ REWARD_TERMS: dict[str, RewardTerm] = {
         roll_pitch_rate,
         hardware_joint_speed,
         heading,
+        heading_drift,
     )
 }
 

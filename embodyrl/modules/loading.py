@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from pathlib import Path
 
+import torch
+from torch import nn
 from torchrl.modules import ProbabilisticActor
 
 from embodyrl.checkpoint import load_checkpoint
@@ -27,3 +30,41 @@ def load_policy(
     actor.load_state_dict(state["actor"])
     actor.eval()
     return actor, state
+
+
+def load_widening_inputs(module: nn.Module, state: Mapping[str, torch.Tensor]) -> list[str]:
+    """Load ``state`` into ``module``, where a weight matrix may have grown input columns.
+
+    Such a weight keeps its trained columns first and gets zeros for the new ones, so the
+    module computes exactly what it did until it learns to use the new inputs (e.g. the
+    critic given ``env.privileged_heading``: new inputs are appended at the end). Any other
+    mismatch (missing or extra entries, other shapes) raises naming the entry. Returns the
+    names of the widened weights.
+    """
+    own = module.state_dict()
+    if set(own) != set(state):
+        missing, extra = sorted(set(own) - set(state)), sorted(set(state) - set(own))
+        raise ValueError(f"state does not fit the module: missing {missing}, unexpected {extra}")
+    widened, merged = [], {}
+    for name, target in own.items():
+        value = state[name]
+        if value.shape == target.shape:
+            merged[name] = value
+            continue
+        grew = (
+            value.dim() == 2
+            and target.dim() == 2
+            and value.shape[0] == target.shape[0]
+            and value.shape[1] < target.shape[1]
+        )
+        if not grew:
+            raise ValueError(
+                f"{name}: checkpoint shape {tuple(value.shape)} cannot become "
+                f"{tuple(target.shape)} (only a weight's input columns may grow)"
+            )
+        wide = torch.zeros_like(target)
+        wide[:, : value.shape[1]] = value
+        merged[name] = wide
+        widened.append(f"{name} {tuple(value.shape)} -> {tuple(target.shape)}")
+    module.load_state_dict(merged)
+    return widened

@@ -86,17 +86,21 @@ class URMAConfig:
         if not self.log_std_min < self.log_std_max:
             raise ValueError("log_std_min must be below log_std_max")
 
-    @classmethod
-    def for_env(cls, observation_spec: Composite, **overrides) -> URMAConfig:
-        """A config whose input sizes are read from an env's observation spec."""
-        sizes = {
+    @staticmethod
+    def input_sizes(observation_spec: Composite) -> dict[str, int]:
+        """The input-size fields, read from an env's observation spec."""
+        return {
             "joint_desc_dim": observation_spec[keys.JOINT_DESCRIPTION].shape[-1],
             "body_desc_dim": observation_spec[keys.BODY_DESCRIPTION].shape[-1],
             "joint_state_dim": observation_spec[keys.JOINT_STATE].shape[-1],
             "body_state_dim": observation_spec[keys.BODY_STATE].shape[-1],
             "privileged_dim": observation_spec[keys.PRIVILEGED].shape[-1],
         }
-        return cls(**{**sizes, **overrides})
+
+    @classmethod
+    def for_env(cls, observation_spec: Composite, **overrides) -> URMAConfig:
+        """A config whose input sizes are read from an env's observation spec."""
+        return cls(**{**cls.input_sizes(observation_spec), **overrides})
 
     @property
     def joint_feature_dim(self) -> int:

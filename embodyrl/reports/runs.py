@@ -31,6 +31,8 @@ from embodyrl.reports.tables import failed_criteria, markdown_table, nested
 SETTINGS: tuple[str, ...] = (
     "env.sensor_noise.enabled",
     "env.clamp_targets_to_joint_range",
+    "env.privileged_heading",
+    "env.terminate_above_joint_speed",
     "env.commands.axis_only_prob",
     "env.rewards.tracking_sigma",
     "randomization.terms.*",  # a term switched off (false) and its prob / curriculum

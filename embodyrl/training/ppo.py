@@ -12,6 +12,7 @@ from __future__ import annotations
 import tempfile
 import time
 from collections.abc import Callable
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -70,6 +71,8 @@ class PPOTrainer:
         self.bf16_collect = resolve_bf16(c.ppo.bf16_collect)
 
         self.env = make_env(c.num_envs, c.seed, c.env, c.randomization)
+        # Input sizes are the env's (e.g. env.privileged_heading widens the critic's input).
+        model_cfg = replace(model_cfg, **URMAConfig.input_sizes(self.env.observation_spec))
         self.actor = make_urma_actor(model_cfg, spec=self.env.action_spec)
         self.critic = make_urma_critic(model_cfg)
         with torch.no_grad():

@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING, Any
 from tensordict import TensorDict
 from torchrl.checkpoint import GlobalRNGState
 
+from embodyrl.modules.loading import load_widening_inputs
 from embodyrl.provenance import git_commit
 
 if TYPE_CHECKING:
@@ -85,9 +86,12 @@ class RunState:
         self.commits = [*state.get("commits", []), *self.commits]
 
     def load_weights(self, state: Mapping[str, Any]) -> None:
-        """Actor and critic only (``init_from``: a new run from another run's weights)."""
+        """Actor and critic only (``init_from``: a new run from another run's weights). The
+        critic may have gained inputs (e.g. ``env.privileged_heading``): its new input columns
+        start at zero weight, so it starts as the loaded critic."""
         self.trainer.actor.load_state_dict(state["actor"])
-        self.trainer.critic.load_state_dict(state["critic"])
+        for entry in load_widening_inputs(self.trainer.critic, state["critic"]):
+            print(f"init_from: critic {entry} (new inputs start at zero weight)")
 
 
 def _global_rng_state(rng: Mapping[str, Any]) -> Mapping[str, Any]:

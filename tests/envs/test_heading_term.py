@@ -91,3 +91,33 @@ def test_the_target_heading_is_part_of_the_env_state_and_old_states_still_load()
     torch.testing.assert_close(
         wrap_angle(older._heading_target - yaw_of(older.sim.qpos[:, 3:7])), torch.zeros(2)
     )
+
+
+def drift_env(n: int = 2) -> Go2Env:
+    rewards = RewardConfig(scales={"heading_drift": -1.0}, clip_at_zero=False)
+    cfg = Go2EnvConfig(rewards=rewards, privileged_heading=True)
+    cfg.commands.resample_prob = 0.0
+    return Go2Env(num_envs=n, seed=0, cfg=cfg)
+
+
+def test_the_linear_drift_term_and_the_critics_drift_inputs_follow_the_heading_error():
+    env = drift_env()
+    assert env.observation_spec["privileged"].shape[-1] == 10  # 8 + sin e, 1 - cos e
+    td = env.reset()
+    torch.testing.assert_close(td["privileged"][:, -2:], torch.zeros(2, 2), atol=1e-6, rtol=0)
+    env.command[:] = torch.tensor([[0.0, 0.0, 0.0], [0.0, 0.0, 2.0]])  # env 1: turn at 2 rad/s
+    for _ in range(50):  # 1 s standing: env 1 falls 2 rad behind, past the Gaussian's reach
+        td = env.step(td.set("action", torch.zeros(2, go2.NUM_JOINTS)))["next"]
+    raw = env.unweighted_reward_terms({"heading_drift": td["reward_terms", "heading_drift"]})
+    drift = raw["heading_drift"].squeeze(-1)
+    assert float(drift[0]) < 0.02
+    assert abs(float(drift[1]) - 2.0) < 0.1  # linear: still charged in full far from target
+    error = wrap_angle(yaw_of(env.sim.qpos[:, 3:7]) - env._heading_target)
+    expected = torch.stack([error.sin(), 1.0 - error.cos()], dim=-1)
+    torch.testing.assert_close(td["privileged"][:, -2:], expected, atol=1e-5, rtol=0)
+    assert float(td["privileged"][1, -1]) > 1.0  # 1 - cos(-2) = 1.42: the side is known too
+
+
+def test_without_privileged_heading_the_critic_input_is_unchanged():
+    env = heading_env()
+    assert env.observation_spec["privileged"].shape[-1] == 8
