@@ -48,7 +48,10 @@ NOT_TRAINING = ("logging", "run_name", "resume", "hydra")
 
 
 def _stop_reason(latest: Mapping[str, Any]) -> str:
-    """Why training ended, from ``latest.pt`` (``train_adapter`` does not record it)."""
+    """Why training ended: recorded in ``latest.pt`` by ``train_adapter``; inferred from its
+    counters for runs from before it was recorded (or for an interrupted session)."""
+    if latest.get("stopped"):
+        return str(latest["stopped"])
     t = latest["config"]["train"]
     if latest["step"] >= t["max_steps"]:
         return "max_steps"
@@ -57,6 +60,14 @@ def _stop_reason(latest: Mapping[str, Any]) -> str:
     if t.get("max_minutes"):
         return "max_minutes (or interrupted)"
     return "interrupted"
+
+
+def _wall_clock(latest: Mapping[str, Any], started: Path, end: float) -> float | None:
+    """Seconds trained: recorded by ``train_adapter``; for older runs, the time from the run
+    folder's config to its last checkpoint (which counts any pause between resumes)."""
+    if latest.get("wall_clock_s"):
+        return float(latest["wall_clock_s"])
+    return round(end - started.stat().st_mtime, 1) if started.is_file() else None
 
 
 def export_adapter(run_dir: str | Path, out_dir: str | Path, notes: str = "") -> Path:
@@ -95,7 +106,7 @@ def export_adapter(run_dir: str | Path, out_dir: str | Path, notes: str = "") ->
         "steps": int(latest["step"]),
         "stopped": _stop_reason(latest),
         "bad_evals": int(latest["bad_evals"]),
-        "wall_clock_s": round(end - started.stat().st_mtime, 1) if started.is_file() else None,
+        "wall_clock_s": _wall_clock(latest, started, end),
     }
     out.mkdir(parents=True, exist_ok=True)
     shutil.copyfile(best, out / ADAPTER)

@@ -130,7 +130,14 @@ def train_adapter(cfg: dict, run_dir: str | Path) -> dict:
     optimizer = torch.optim.AdamW(net.parameters(), lr=t.lr, weight_decay=t.weight_decay)
     gen = torch.Generator().manual_seed(int(cfg["seed"]))
     torch.manual_seed(int(cfg["seed"]))
-    progress = {"step": 0, "best": float("inf"), "bad_evals": 0, "best_metrics": {}}
+    progress = {
+        "step": 0,
+        "best": float("inf"),
+        "bad_evals": 0,
+        "best_metrics": {},
+        "wall_clock_s": 0.0,  # training time over every session of this run (resumes add)
+        "stopped": None,  # why the last session ended: max_steps, early_stopping, max_minutes
+    }
     if resume is None:
         set_normalisers(net, train, t.stats_windows, gen)
     else:
@@ -139,6 +146,7 @@ def train_adapter(cfg: dict, run_dir: str | Path) -> dict:
         gen.set_state(resume["generator"])
         GlobalRNGState().load_state_dict(resume["rng"])
         progress.update({k: resume[k] for k in ("step", "best", "bad_evals")})
+        progress["wall_clock_s"] = float(resume.get("wall_clock_s", 0.0))
         progress["best_metrics"] = resume.get("best_metrics", {})
     cfg["adapter"] = to_plain(dataclasses.asdict(adapter_cfg))
     cfg["train"] = dataclasses.asdict(t)
@@ -151,7 +159,10 @@ def train_adapter(cfg: dict, run_dir: str | Path) -> dict:
         "commits": commits,
     }
 
+    session_start, clock_before = time.time(), progress["wall_clock_s"]
+
     def save(path: Path, metrics: dict) -> None:
+        progress["wall_clock_s"] = round(clock_before + time.time() - session_start, 1)
         rng = {"generator": gen.get_state(), "rng": GlobalRNGState().state_dict()}
         state = {**adapter_state(net), "optimizer": optimizer.state_dict(), **rng}
         save_checkpoint(path, {**state, **progress, "metrics": metrics, **provenance})
@@ -166,6 +177,7 @@ def train_adapter(cfg: dict, run_dir: str | Path) -> dict:
     )
     deadline = time.time() + 60 * t.max_minutes if t.max_minutes else None
     stopped = "max_steps"
+    metrics = dict((resume or {}).get("metrics", {}))
     try:
         with tqdm(total=t.max_steps, initial=progress["step"], unit="step") as bar:
             while progress["step"] < t.max_steps:
@@ -200,6 +212,8 @@ def train_adapter(cfg: dict, run_dir: str | Path) -> dict:
                 if out_of_time:
                     stopped = "max_minutes"
                     break
+        progress["stopped"] = stopped  # an interrupted session records none
+        save(run_dir / LATEST, metrics)
     finally:
         logger.close()
     return {**progress["best_metrics"], "stopped": stopped, "run_dir": str(run_dir)}

@@ -58,10 +58,13 @@ def test_resume_continues_from_the_latest_checkpoint(tiny_dataset, tmp_path):
     train_adapter(cfg(tiny_dataset, "train.max_steps=20"), tmp_path)
     first = torch.load(tmp_path / "latest.pt", weights_only=True)
     assert first["step"] == 20
+    assert first["stopped"] == "max_steps" and first["wall_clock_s"] > 0
     result = train_adapter(cfg(tiny_dataset, "train.max_steps=30"), tmp_path)
     assert [int(r["step"]) for r in rows(tmp_path)] == [10, 20, 30]
-    assert torch.load(tmp_path / "latest.pt", weights_only=True)["step"] == 30
+    second = torch.load(tmp_path / "latest.pt", weights_only=True)
+    assert second["step"] == 30
     assert result["stopped"] == "max_steps"
+    assert second["wall_clock_s"] > first["wall_clock_s"]  # the sessions' times add up
 
 
 def test_early_stopping_when_validation_stops_improving(tiny_dataset, tmp_path):
@@ -69,7 +72,8 @@ def test_early_stopping_when_validation_stops_improving(tiny_dataset, tmp_path):
         cfg(tiny_dataset, "train.lr=0.0", "train.patience=1", "train.max_steps=1000"), tmp_path
     )
     assert result["stopped"] == "early_stopping"
-    assert torch.load(tmp_path / "latest.pt", weights_only=True)["step"] == 20
+    latest = torch.load(tmp_path / "latest.pt", weights_only=True)
+    assert latest["step"] == 20 and latest["stopped"] == "early_stopping"
 
 
 def test_dataset_mismatches_are_named(tiny_dataset, tmp_path):
