@@ -14,6 +14,8 @@ run_name: adapter_sl
 dataset: runs/datasets/embodiment
 base_policy: null           # base policy checkpoint: if given, must be the dataset's (sha256)
 resume: null                # run directory to continue (its latest.pt)
+init_from: null             # adapter checkpoint to start from (weights, normalisers, sizes), e.g.
+                            # RMA's round 2 on a policy=adaptive dataset of the same base policy
 threads: 1                  # torch threads: more lose badly on a shared CPU (see docs/adaptation.md)
 
 adapter:                    # embodyrl.modules.adapters.AdapterConfig (CPU-sized defaults)

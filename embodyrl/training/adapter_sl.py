@@ -106,6 +106,27 @@ def validate(net: Adapter, val: EmbodimentDataset, window: int, limit: int | Non
     return errors.rmse()
 
 
+def _initial_weights(cfg: dict, train: EmbodimentDataset) -> dict | None:
+    """The ``init_from`` adapter checkpoint (weights, target normalisers and architecture for
+    a new run, e.g. RMA's second round on the adaptive policy's own states), checked against
+    the dataset's base policy; None without ``init_from``."""
+    path = cfg.get("init_from")
+    if not path:
+        return None
+    if not Path(path).is_file():
+        raise FileNotFoundError(f"init_from={path}: no such adapter checkpoint")
+    state = load_checkpoint(path)
+    if "adapter" not in state or "adapter_config" not in state:
+        raise ValueError(f"init_from={path} is not an adapter checkpoint (no 'adapter' entries)")
+    own, data = state.get("base_policy", {}).get("sha256"), train.card["base_policy"]["sha256"]
+    if own != data:
+        raise ValueError(
+            f"init_from={path} was trained for base policy sha256 {str(own)[:12]}, but dataset "
+            f"{train.root} was collected with {data[:12]}"
+        )
+    return state
+
+
 def _resumed_config(saved: dict, given: dict) -> dict:
     """The run's own settings, except how much longer to go (``BUDGET``) from ``given``."""
     budget = {k: given["train"][k] for k in BUDGET if k in given.get("train", {})}
@@ -122,6 +143,9 @@ def train_adapter(cfg: dict, run_dir: str | Path) -> dict:
     t = dataclass_from_dict(AdapterTrainConfig, cfg["train"], "train")
     train = EmbodimentDataset(cfg["dataset"], "train")
     val = EmbodimentDataset(cfg["dataset"], "val")
+    initial = _initial_weights(cfg, train) if resume is None else None
+    if initial is not None:  # the architecture is the checkpoint's
+        cfg["adapter"] = dict(initial["adapter_config"])
     adapter_cfg = dataclass_from_dict(
         AdapterConfig, {"latent_dim": train.latent_dim, **cfg["adapter"]}, "adapter"
     )
@@ -138,7 +162,9 @@ def train_adapter(cfg: dict, run_dir: str | Path) -> dict:
         "wall_clock_s": 0.0,  # training time over every session of this run (resumes add)
         "stopped": None,  # why the last session ended: max_steps, early_stopping, max_minutes
     }
-    if resume is None:
+    if initial is not None:
+        net.load_state_dict(initial["adapter"])  # its normalisers too: the same target scale
+    elif resume is None:
         set_normalisers(net, train, t.stats_windows, gen)
     else:
         net.load_state_dict(resume["adapter"])

@@ -76,6 +76,39 @@ def test_early_stopping_when_validation_stops_improving(tiny_dataset, tmp_path):
     assert latest["step"] == 20 and latest["stopped"] == "early_stopping"
 
 
+def test_init_from_starts_a_new_run_from_a_trained_adapter(tiny_dataset, tmp_path):
+    first = train_adapter(cfg(tiny_dataset, "train.max_steps=30"), tmp_path / "first")
+    trained = torch.load(tmp_path / "first" / "best.pt", weights_only=True)
+    second = train_adapter(
+        cfg(
+            tiny_dataset,
+            f"init_from={tmp_path / 'first' / 'best.pt'}",
+            "train.lr=0.0",  # no updates: the new run validates exactly the loaded weights
+            "train.max_steps=10",
+            "adapter.embed_dim=8",  # ignored: the architecture is the checkpoint's
+        ),
+        tmp_path / "second",
+    )
+    assert second["step"] == 10  # a new run: its own step count
+    assert second["val/rmse_all_norm"] == pytest.approx(first["val/rmse_all_norm"], rel=1e-5)
+    state = torch.load(tmp_path / "second" / "best.pt", weights_only=True)
+    assert state["adapter_config"] == trained["adapter_config"]
+    for name, value in trained["adapter"].items():
+        torch.testing.assert_close(state["adapter"][name], value, rtol=0, atol=0)
+
+
+def test_init_from_a_missing_or_foreign_adapter_is_refused(tiny_dataset, tmp_path):
+    with pytest.raises(FileNotFoundError, match="init_from=.*nowhere.pt: no such adapter"):
+        train_adapter(cfg(tiny_dataset, f"init_from={tmp_path / 'nowhere.pt'}"), tmp_path / "a")
+    train_adapter(cfg(tiny_dataset, "train.max_steps=10"), tmp_path / "b")
+    state = torch.load(tmp_path / "b" / "best.pt", weights_only=True)
+    state["base_policy"] = {**state["base_policy"], "sha256": "0" * 64}
+    foreign = tmp_path / "foreign.pt"
+    save_checkpoint(foreign, state)
+    with pytest.raises(ValueError, match="trained for base policy sha256 000000000000"):
+        train_adapter(cfg(tiny_dataset, f"init_from={foreign}"), tmp_path / "c")
+
+
 def test_dataset_mismatches_are_named(tiny_dataset, tmp_path):
     other = tmp_path / "other_policy.pt"
     save_checkpoint(other, {"actor": {}, "config": {}})
