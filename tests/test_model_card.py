@@ -6,7 +6,7 @@ import json
 
 import torch
 
-from embodyrl.checkpoint import load_checkpoint
+from embodyrl.checkpoint import load_checkpoint, save_checkpoint
 from embodyrl.provenance import lineage
 from embodyrl.reports.model_card import export_run, render_card, write_evaluation
 from embodyrl.training.ppo import PPOTrainer
@@ -53,6 +53,30 @@ def test_lineage_survives_resume_and_reaches_the_model_card(tmp_path):
     for name in ("policy.pt", "metrics.csv", "learning_curve.png"):
         assert (tmp_path / "export" / name).is_file()
     assert json.loads((tmp_path / "export" / "eval.json").read_text())["results"] == results
+
+    # The chain is frozen at export: a newer policy taking over the parent's path later (as a
+    # new base policy takes over its artifact folder) does not rewrite this card's lineage.
+    assert json.loads((tmp_path / "export" / "lineage.json").read_text()) == chain
+    save_checkpoint(parent_ckpt, load_checkpoint(child_ckpt))  # the parent path, taken over
+    text = render_card(tmp_path / "export").read_text()
+    assert "From scratch: 512 frames" in text
+    assert len(lineage(state)) > len(chain)  # computed now, the chain loops through that path
+
+
+def test_lineage_follows_a_moved_parent_given_its_new_path(tmp_path):
+    parent = {
+        "config": {"run_name": "parent"},
+        "counters": {"iteration": 4, "frames": 40, "wall_clock_s": 2.0, "resumes": 0},
+    }
+    save_checkpoint(tmp_path / "moved.pt", parent)
+    state = {
+        "config": {"run_name": "child", "init_from": str(tmp_path / "old_place.pt")},
+        "counters": {"iteration": 2, "frames": 10, "wall_clock_s": 1.0, "resumes": 0},
+    }
+    assert lineage(state)[-1]["missing"]  # the recorded path names nothing now
+    chain = lineage(state, parent=str(tmp_path / "moved.pt"))
+    assert [run["run_name"] for run in chain] == ["child", "parent"]
+    assert chain[0]["init_from"] == str(tmp_path / "moved.pt")
 
 
 def test_lineage_marks_a_missing_ancestor(tmp_path):

@@ -32,6 +32,19 @@ from embodyrl.reports.tables import (
 CURVE_KEYS = ("eval/return", "eval/tracking_xy", "train/episode_return", "train/tracking_xy")
 
 
+LINEAGE = "lineage.json"
+
+
+def card_lineage(out_dir: str | Path, state: Mapping[str, Any]) -> list[dict[str, Any]]:
+    """The card's lineage: frozen in ``out_dir/lineage.json`` when the policy was exported
+    (its ancestors' paths may since have been taken over by newer policies), else computed
+    from ``state`` now."""
+    frozen = Path(out_dir) / LINEAGE
+    if frozen.is_file():
+        return json.loads(frozen.read_text())
+    return lineage(state)
+
+
 def _lineage_lines(chain: list[dict[str, Any]]) -> list[str]:
     if len(chain) < 2:
         return []
@@ -140,7 +153,7 @@ def render_card(out_dir: str | Path, state: Mapping[str, Any] | None = None) -> 
         f"- resumes: {c['resumes']}",
         f"- checkpoint: `policy.pt` ({size_mb:.1f} MB; `resume=` it to continue training)",
         "",
-        *_lineage_lines(lineage(state)),
+        *_lineage_lines(card_lineage(out, state)),
         "## Evaluation",
         "",
         *evaluation_lines(evaluation),
@@ -214,8 +227,16 @@ def export_run(
                 plot_learning_curves(
                     metrics_csv, out / "learning_curve.png", y_keys=keys, title=out.name
                 )
+        atomic_write(out / LINEAGE, json.dumps(lineage(state), indent=2) + "\n")
     write_evaluation(out, results, verdicts, **details)
     return render_card(out, state)
 
 
-__all__ = ["evaluation_lines", "export_run", "render_card", "write_evaluation"]
+__all__ = [
+    "LINEAGE",
+    "card_lineage",
+    "evaluation_lines",
+    "export_run",
+    "render_card",
+    "write_evaluation",
+]

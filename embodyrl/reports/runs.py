@@ -25,6 +25,7 @@ from typing import Any
 from embodyrl.checkpoint import load_checkpoint
 from embodyrl.envs.config import DEFAULT_REWARD_SCALES
 from embodyrl.eval.descriptions import NOMINAL, TRUE
+from embodyrl.reports.model_card import card_lineage
 from embodyrl.reports.tables import failed_criteria, markdown_table, nested
 
 #: Config keys (dotted, ``*`` matches any part) that tell the runs apart.
@@ -120,7 +121,9 @@ def run_rows(artifacts: Sequence[str | Path]) -> dict[str, Any]:
             {
                 "artifact": artifact.name,
                 "run_name": cfg.get("run_name", "?"),
-                "init_from": state.get("init_from") or cfg.get("init_from"),
+                "init_from": card_lineage(artifact, state)[0].get("init_from")
+                or state.get("init_from")
+                or cfg.get("init_from"),  # a parent that is gone: its recorded path
                 "settings": settings,
                 "iterations": c["iteration"],
                 "frames": c["frames"],
