@@ -116,6 +116,7 @@ CASES: dict[str, tuple[dict, float]] = {
     # soft limit 0.8 x 15 = 12 rad/s: excesses 2 and 1, squared, averaged over joints
     "hardware_joint_speed": ({"qdot": joint_vector(j1=-14.0, j7=13.0, j9=11.0)}, 5.0 / J),
     "heading": ({"heading_error": -0.3}, math.exp(-0.09 / 0.1)),
+    "heading_drift": ({"heading_error": -2.5}, 2.5),  # linear in |e|, however far
 }
 
 
@@ -149,6 +150,7 @@ def test_term_matches_hand_computed_value(name):
         ("roll_pitch_rate", 0.0),
         ("hardware_joint_speed", 0.0),
         ("heading", 1.0),
+        ("heading_drift", 0.0),
     ],
 )
 def test_terms_of_a_calm_robot(name, calm):
