@@ -44,8 +44,8 @@ def lineage(
         override = None  # only the first hop
         if not parent or len(chain) > max_depth:
             return chain
+        chain[-1]["init_from"] = str(parent)
         if not Path(parent).is_file():
             chain.append({"run_name": str(parent), "missing": True})
             return chain
         state = load_checkpoint(parent)
-        chain[-1]["init_from"] = str(parent)

@@ -121,11 +121,8 @@ class Go2Env(EnvStateMixin, EnvBase):
     # ------------------------------------------------------------------ specs
     def _make_specs(self) -> None:
         n, j, f = self.num_envs, self.num_joints, len(go2.LEG_NAMES)
-        privileged_dim = obs.PRIVILEGED_DIM + (
-            obs.PRIVILEGED_HEADING_DIM if self.cfg.privileged_heading else 0
-        )
         self.observation_spec = obs.observation_spec(
-            n, j, f, active(self.cfg.rewards), privileged_dim
+            n, j, f, active(self.cfg.rewards), self.cfg.privileged_heading
         )
         clip = self.cfg.action_clip
         self.action_spec = Bounded(-clip, clip, shape=(n, j), dtype=torch.float32)
@@ -325,7 +322,7 @@ class Go2Env(EnvStateMixin, EnvBase):
             prev_action=self._prev_action,
             first_contact=first_contact,
             air_time=self._air_time,
-            heading_error=wrap_angle(yaw - self._heading_target),
+            heading_error=self._heading_error(yaw),
         )
         reward, terms = compute_rewards(state, self.cfg.rewards, self.dt, self._penalty_scale)
         self._air_time = self._air_time * ~contact
@@ -372,17 +369,19 @@ class Go2Env(EnvStateMixin, EnvBase):
         terms = {k: torch.where(blowup, torch.zeros_like(v), v) for k, v in terms.items()}
         return self._kinematics(), reward, terms
 
+    def _heading_error(self, yaw: torch.Tensor | None = None) -> torch.Tensor:
+        """[N] drift of the trunk's yaw (``yaw``, default: the current one) from the heading
+        the yaw-rate command integrates to, wrapped to (-pi, pi]."""
+        yaw = yaw_of(self.sim.qpos[:, 3:7]) if yaw is None else yaw
+        return wrap_angle(yaw - self._heading_target)
+
     def _observe(
         self, kin: dict[str, torch.Tensor], blowup: torch.Tensor, terms: dict[str, torch.Tensor]
     ) -> TensorDict:
         s = self.cfg.obs_scales
         measured = self._noise.apply(kin, self._rng)
         joint_desc, body_desc = (d.clone() for d in self.description())  # callers may edit obs
-        drift = (
-            wrap_angle(yaw_of(self.sim.qpos[:, 3:7]) - self._heading_target)
-            if self.cfg.privileged_heading
-            else None
-        )
+        drift = self._heading_error() if self.cfg.privileged_heading else None
         return TensorDict(
             {
                 keys.EMBODIMENT: {

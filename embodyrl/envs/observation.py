@@ -69,9 +69,11 @@ def privileged(
 
 
 def observation_spec(
-    n: int, j: int, f: int, reward_terms: Iterable[str], privileged_dim: int = PRIVILEGED_DIM
+    n: int, j: int, f: int, reward_terms: Iterable[str], privileged_heading: bool = False
 ) -> Composite:
-    """The env's observation spec for ``n`` envs, ``j`` joints, ``f`` feet (docs/interfaces.md)."""
+    """The env's observation spec for ``n`` envs, ``j`` joints, ``f`` feet (docs/interfaces.md);
+    ``privileged_heading`` widens ``privileged`` by the heading drift."""
+    privileged_dim = PRIVILEGED_DIM + (PRIVILEGED_HEADING_DIM if privileged_heading else 0)
     vec = lambda *shape: Unbounded(shape=(n, *shape), dtype=torch.float32)  # noqa: E731
     return Composite(
         {

@@ -121,9 +121,7 @@ def run_rows(artifacts: Sequence[str | Path]) -> dict[str, Any]:
             {
                 "artifact": artifact.name,
                 "run_name": cfg.get("run_name", "?"),
-                "init_from": card_lineage(artifact, state)[0].get("init_from")
-                or state.get("init_from")
-                or cfg.get("init_from"),  # a parent that is gone: its recorded path
+                "init_from": card_lineage(artifact, state)[0].get("init_from"),
                 "settings": settings,
                 "iterations": c["iteration"],
                 "frames": c["frames"],

@@ -30,7 +30,13 @@ from embodyrl.data.dataset import BODY_TARGET
 from embodyrl.data.targets import GroupErrors, joint_target_key, normalised_loss
 from embodyrl.io import file_sha256
 from embodyrl.logging import RunLogger
-from embodyrl.modules.adapters import Adapter, AdapterConfig, adapter_state, make_adapter
+from embodyrl.modules.adapters import (
+    Adapter,
+    AdapterConfig,
+    adapter_state,
+    load_adapter,
+    make_adapter,
+)
 from embodyrl.provenance import git_commit
 
 __all__ = ["BEST", "LATEST", "AdapterTrainConfig", "check_dataset", "train_adapter"]
@@ -115,9 +121,7 @@ def _initial_weights(cfg: dict, train: EmbodimentDataset) -> dict | None:
         return None
     if not Path(path).is_file():
         raise FileNotFoundError(f"init_from={path}: no such adapter checkpoint")
-    state = load_checkpoint(path)
-    if "adapter" not in state or "adapter_config" not in state:
-        raise ValueError(f"init_from={path} is not an adapter checkpoint (no 'adapter' entries)")
+    _, state = load_adapter(path)  # refuses a file that is not an adapter checkpoint
     own, data = state.get("base_policy", {}).get("sha256"), train.card["base_policy"]["sha256"]
     if own != data:
         raise ValueError(
