@@ -11,7 +11,7 @@ defaults:
 
 seed: 0
 run_name: adapter_sl
-dataset: runs/datasets/embodiment
+dataset: runs/datasets/embodiment  # a dataset directory, or a list of them (their union)
 base_policy: null           # base policy checkpoint: if given, must be the dataset's (sha256)
 resume: null                # run directory to continue (its latest.pt)
 init_from: null             # adapter checkpoint to start from (weights, normalisers, sizes), e.g.

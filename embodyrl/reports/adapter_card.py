@@ -22,6 +22,7 @@ import yaml
 
 from embodyrl.checkpoint import load_checkpoint
 from embodyrl.data.dataset import CARD
+from embodyrl.data.union import dataset_paths, summed_counts
 from embodyrl.eval.descriptions import ADAPTIVE
 from embodyrl.eval.plots import plot_learning_curves, read_metrics_csv
 from embodyrl.io import atomic_write, file_sha256
@@ -90,12 +91,13 @@ def export_adapter(run_dir: str | Path, out_dir: str | Path, notes: str = "") ->
     if not metrics.is_file():
         raise FileNotFoundError(f"metrics CSV not found: {metrics}")
     state = load_checkpoint(best)
-    card = Path(state["dataset"]["path"]) / CARD
-    if not card.is_file():
-        raise FileNotFoundError(
-            f"dataset card not found: {card} (the dataset path recorded in {best}); "
-            "export where the dataset is, or restore it there"
-        )
+    cards = [Path(p) / CARD for p in dataset_paths(state["dataset"]["path"])]
+    for card in cards:
+        if not card.is_file():
+            raise FileNotFoundError(
+                f"dataset card not found: {card} (a dataset path recorded in {best}); "
+                "export where the dataset is, or restore it there"
+            )
     latest = load_checkpoint(run / LATEST) if (run / LATEST).is_file() else state
     started = run / "config.yaml"  # written when the run started, kept on resume
     end = (run / LATEST if (run / LATEST).is_file() else best).stat().st_mtime
@@ -111,7 +113,11 @@ def export_adapter(run_dir: str | Path, out_dir: str | Path, notes: str = "") ->
     out.mkdir(parents=True, exist_ok=True)
     shutil.copyfile(best, out / ADAPTER)
     shutil.copyfile(metrics, out / METRICS)
-    shutil.copyfile(card, out / DATASET_CARD)
+    if len(cards) == 1:
+        shutil.copyfile(cards[0], out / DATASET_CARD)
+    else:  # a union: the list of its parts' cards, in training order
+        parts = [json.loads(c.read_text()) for c in cards]
+        atomic_write(out / DATASET_CARD, json.dumps(parts, indent=2, sort_keys=True) + "\n")
     atomic_write(out / TRAINING, json.dumps(training, indent=2))
     return render_adapter_card(out)
 
@@ -159,6 +165,31 @@ def _sha_line(label: str, path: str | Path, expected: str) -> str:
     return f"- {label} `{path}` {verdict}"
 
 
+def _dataset_lines(path: str, data: Mapping[str, Any]) -> list[str]:
+    """The card's lines on the dataset trained from at ``path``, from its ``card.json``."""
+    counts, split, grid = data["counts"], data["split"], data["grid"]
+    return [
+        f"- `{path}`: acting policy {data['config']['policy']}; trajectories: "
+        f"{counts['trajectories_finished']:,} of {counts['trajectories_planned']:,} planned, "
+        f"{data['steps_per_trajectory']:,} steps each ({counts['steps_finished']:,} steps)",
+        f"  - split (val_fraction={data['config']['val_fraction']}): "
+        + ", ".join(
+            f"{s} {counts[s]['trajectories']:,} trajectories / {counts[s]['steps']:,} steps"
+            for s in split
+        ),
+        f"  - grid: joint-limit scales {grid['joint_limit_scales']} x trunk-mass offsets "
+        f"{grid['trunk_mass_offsets_kg']} kg, legs {grid['legs']}; {grid['rule']}",
+        "  - nuisance terms (friction, gains, strength, pushes, gravity, offsets): the embodiment "
+        "randomisation's defaults at full range (no curriculum)"
+        + (
+            "; overridden: " + ", ".join(f"`{k}`" for k in data["nuisance_terms"])
+            if data["nuisance_terms"]
+            else "; the base policy's training config overrides none of them"
+        ),
+        *[f"  - collected at commit `{c}`" for c in data.get("commits", [])],
+    ]
+
+
 def _eval_lines(out: Path, evaluation: Mapping[str, Any]) -> list[str]:
     results = nested(evaluation.get("results", {}))
     if not any(ADAPTIVE in rows for rows in results.values()):
@@ -201,8 +232,8 @@ def render_adapter_card(out_dir: str | Path, base_policy: str | Path = BASE_POLI
         for g in groups
     ]
     rows.append(["all", f"{metrics[f'{RMSE}all_norm']:.4e}", "-"])
-    counts, split, grid = data["counts"], data["split"], data["grid"]
-    base = data["base_policy"]
+    datasets = data if isinstance(data, list) else [data]  # a list: a union (dataset=[...])
+    union, base = len(datasets) > 1, datasets[0]["base_policy"]
     wall = training.get("wall_clock_s")
     lines = [
         f"# Adapter card: {out.name}",
@@ -246,30 +277,17 @@ def render_adapter_card(out_dir: str | Path, base_policy: str | Path = BASE_POLI
         "",
         "![learning curve](learning_curve.png)",
         "",
-        "## Dataset",
+        "## Dataset" + ("s (DAgger union: windows drawn uniformly over all rows)" if union else ""),
         "",
-        f"- `{cfg['dataset']}`; card `{DATASET_CARD}` sha256 `{file_sha256(out / DATASET_CARD)}`",
-        f"- acting policy: {data['config']['policy']}; trajectories: "
-        f"{counts['trajectories_finished']:,} of {counts['trajectories_planned']:,} planned, "
-        f"{data['steps_per_trajectory']:,} steps each ({counts['steps_finished']:,} steps)",
-        f"- split (val_fraction={data['config']['val_fraction']}): "
-        + ", ".join(
-            f"{s} {counts[s]['trajectories']:,} trajectories / {counts[s]['steps']:,} steps"
-            for s in split
-        ),
-        f"- grid: joint-limit scales {grid['joint_limit_scales']} x trunk-mass offsets "
-        f"{grid['trunk_mass_offsets_kg']} kg, legs {grid['legs']}; {grid['rule']}",
-        "- nuisance terms (friction, gains, strength, pushes, gravity, offsets): the embodiment "
-        "randomisation's defaults at full range (no curriculum)"
-        + (
-            "; overridden: " + ", ".join(f"`{k}`" for k in data["nuisance_terms"])
-            if data["nuisance_terms"]
-            else "; the base policy's training config overrides none of them"
-        ),
-        *[f"- collected at commit `{c}`" for c in data.get("commits", [])],
+        f"- card `{DATASET_CARD}` sha256 `{file_sha256(out / DATASET_CARD)}`",
+        *[
+            line
+            for path, data in zip(dataset_paths(cfg["dataset"]), datasets, strict=True)
+            for line in _dataset_lines(path, data)
+        ],
         *(
             [f"- **the dataset grew since training**: the adapter saw {state['dataset']['counts']}"]
-            if state["dataset"]["counts"] != counts
+            if state["dataset"]["counts"] != summed_counts([d["counts"] for d in datasets])
             else []
         ),
         "",
@@ -281,7 +299,7 @@ def render_adapter_card(out_dir: str | Path, base_policy: str | Path = BASE_POLI
         "## Reproduce",
         "",
         "```bash",
-        _collect_command(data["config"]),
+        *[_collect_command(d["config"]) for d in datasets],
         _train_command(cfg),
         "```",
         "",

@@ -25,9 +25,10 @@ from tqdm import tqdm
 
 from embodyrl.checkpoint import load_checkpoint, save_checkpoint
 from embodyrl.config_utils import dataclass_from_dict, to_plain
-from embodyrl.data import EmbodimentDataset
+from embodyrl.data import dataset_paths, open_dataset
 from embodyrl.data.dataset import BODY_TARGET
 from embodyrl.data.targets import GroupErrors, joint_target_key, normalised_loss
+from embodyrl.data.union import Dataset
 from embodyrl.io import file_sha256
 from embodyrl.logging import RunLogger
 from embodyrl.modules.adapters import (
@@ -78,7 +79,7 @@ class AdapterTrainConfig:
             raise ValueError(f"train.max_grad_norm must be > 0, got {self.max_grad_norm!r}")
 
 
-def check_dataset(cfg: dict, train: EmbodimentDataset, adapter_cfg: AdapterConfig) -> None:
+def check_dataset(cfg: dict, train: Dataset, adapter_cfg: AdapterConfig) -> None:
     """Errors that name the mismatch between the run's settings and the dataset."""
     base = train.card["base_policy"]
     if adapter_cfg.representation == "latent" and adapter_cfg.latent_dim != train.latent_dim:
@@ -96,13 +97,13 @@ def check_dataset(cfg: dict, train: EmbodimentDataset, adapter_cfg: AdapterConfi
             )
 
 
-def set_normalisers(net: Adapter, train: EmbodimentDataset, windows: int, gen: torch.Generator):
+def set_normalisers(net: Adapter, train: Dataset, windows: int, gen: torch.Generator):
     """The adapter's target normalisers from ``windows`` random training rows."""
     batch = train.sample(windows, 1, gen)
     net.set_target_stats(batch.get(joint_target_key(net.cfg.representation)), batch[BODY_TARGET])
 
 
-def validate(net: Adapter, val: EmbodimentDataset, window: int, limit: int | None) -> dict:
+def validate(net: Adapter, val: Dataset, window: int, limit: int | None) -> dict:
     """RMSE per target group over (``limit`` evenly spaced) validation windows."""
     net.eval()
     errors = GroupErrors(net)
@@ -112,7 +113,7 @@ def validate(net: Adapter, val: EmbodimentDataset, window: int, limit: int | Non
     return errors.rmse()
 
 
-def _initial_weights(cfg: dict, train: EmbodimentDataset) -> dict | None:
+def _initial_weights(cfg: dict, train: Dataset) -> dict | None:
     """The ``init_from`` adapter checkpoint (weights, target normalisers and architecture for
     a new run, e.g. RMA's second round on the adaptive policy's own states), checked against
     the dataset's base policy; None without ``init_from``."""
@@ -131,6 +132,12 @@ def _initial_weights(cfg: dict, train: EmbodimentDataset) -> dict | None:
     return state
 
 
+def _recorded_path(dataset) -> str | list[str]:
+    """The dataset path(s) a checkpoint records: one string, or a list for a union."""
+    paths = dataset_paths(dataset)
+    return paths[0] if len(paths) == 1 else paths
+
+
 def _resumed_config(saved: dict, given: dict) -> dict:
     """The run's own settings, except how much longer to go (``BUDGET``) from ``given``."""
     budget = {k: given["train"][k] for k in BUDGET if k in given.get("train", {})}
@@ -145,8 +152,7 @@ def train_adapter(cfg: dict, run_dir: str | Path) -> dict:
     resume = load_checkpoint(run_dir / LATEST) if (run_dir / LATEST).is_file() else None
     cfg = _resumed_config(resume["config"], cfg) if resume is not None else dict(cfg)
     t = dataclass_from_dict(AdapterTrainConfig, cfg["train"], "train")
-    train = EmbodimentDataset(cfg["dataset"], "train")
-    val = EmbodimentDataset(cfg["dataset"], "val")
+    train, val = open_dataset(cfg["dataset"], "train"), open_dataset(cfg["dataset"], "val")
     initial = _initial_weights(cfg, train) if resume is None else None
     if initial is not None:  # the architecture is the checkpoint's
         cfg["adapter"] = dict(initial["adapter_config"])
@@ -183,7 +189,7 @@ def train_adapter(cfg: dict, run_dir: str | Path) -> dict:
     commits = sorted(set((resume or {}).get("commits", [])) | {git_commit()})
     provenance = {
         "config": cfg,
-        "dataset": {"path": str(cfg["dataset"]), "counts": train.card["counts"]},
+        "dataset": {"path": _recorded_path(cfg["dataset"]), "counts": train.card["counts"]},
         "features": train.card.get("features", {}),
         "base_policy": train.card["base_policy"],
         "commits": commits,
