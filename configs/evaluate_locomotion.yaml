@@ -23,6 +23,8 @@ criteria:                 # condition: {metric: "<op> <threshold>"}, checked on 
   fr_leg_0.3: {survival: ">= 0.8", progress_speed: ">= 0.25"}
   payload_5kg: {survival: ">= 0.8", progress_speed: ">= 0.25"}
 export_dir: null          # write eval.json and MODEL_CARD.md (+ policy.pt etc. when new) here
+lineage_parent: null      # where the checkpoint's init_from parent lives now, if it has moved since
+                          # (e.g. the policy it started from left the folder this one takes over)
 videos: []                # conditions to render as <export_dir or run dir>/<condition>.gif
 video_steps: 250          # control steps per video (5 s)
 notes: ""                 # the model card's opening paragraph

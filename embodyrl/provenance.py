@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import subprocess
 from collections.abc import Mapping
 from pathlib import Path
@@ -21,6 +22,22 @@ def git_commit() -> str:
 
 
 LINEAGE_COUNTERS = ("iteration", "frames", "wall_clock_s", "resumes")
+#: The chain frozen beside an exported checkpoint (a model card's ``lineage.json``).
+LINEAGE_FILE = "lineage.json"
+
+
+def _frozen_chain(checkpoint: Path, state: Mapping[str, Any]) -> list[dict[str, Any]] | None:
+    """The lineage frozen beside ``checkpoint`` at its export, if it is this checkpoint's
+    (its first entry has the checkpoint's run name and counters); else None."""
+    path = checkpoint.parent / LINEAGE_FILE
+    if not path.is_file():
+        return None
+    chain = json.loads(path.read_text())
+    c = state["counters"]
+    mine = {"run_name": state.get("config", {}).get("run_name", "?"),
+            **{k: c[k] for k in LINEAGE_COUNTERS}}  # fmt: skip
+    first = {k: v for k, v in (chain[0] if chain else {}).items() if k != "init_from"}
+    return chain if first == mine else None
 
 
 def lineage(
@@ -32,7 +49,8 @@ def lineage(
     the safe loader. ``parent`` replaces the first ``init_from`` path: where the parent file
     has since moved (e.g. a new policy took over its artifact folder), the recorded path no
     longer names it. Model cards freeze the chain at export (``lineage.json``) for this
-    reason."""
+    reason, and an ancestor with its own frozen chain beside it ends the walk with that chain
+    (its recorded ``init_from`` may name a folder another policy has taken over since)."""
     from embodyrl.checkpoint import load_checkpoint
 
     chain: list[dict[str, Any]] = []
@@ -49,3 +67,6 @@ def lineage(
             chain.append({"run_name": str(parent), "missing": True})
             return chain
         state = load_checkpoint(parent)
+        frozen = _frozen_chain(Path(parent), state)
+        if frozen is not None:
+            return chain + frozen

@@ -149,6 +149,7 @@ def main(cfg: DictConfig) -> None:
             notes=cfg.notes,
             videos=videos,
             protocol=protocol,
+            lineage_parent=cfg.lineage_parent,
         )
         print(f"model card: {card}")
     else:

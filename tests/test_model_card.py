@@ -79,6 +79,45 @@ def test_lineage_follows_a_moved_parent_given_its_new_path(tmp_path):
     assert chain[0]["init_from"] == str(tmp_path / "moved.pt")
 
 
+def test_export_freezes_the_lineage_through_a_moved_parent(tmp_path):
+    """The base policy's case: the new run takes over the folder its parent was started from,
+    so the parent moved first and the export is told where (``lineage_parent``)."""
+    PPOTrainer(make_cfg(*NO_EVAL), tmp_path / "parent").train()
+    parent_ckpt = tmp_path / "parent" / "checkpoints" / "latest.pt"
+    PPOTrainer(make_cfg(*NO_EVAL, f"init_from={parent_ckpt}"), tmp_path / "child").train()
+    moved = tmp_path / "moved_parent.pt"
+    parent_ckpt.rename(moved)
+    child_ckpt = tmp_path / "child" / "checkpoints" / "latest.pt"
+    results = {"nominal": {"survival": 1.0}}
+    export_run(child_ckpt, tmp_path / "export", results, {}, lineage_parent=moved)
+    chain = json.loads((tmp_path / "export" / "lineage.json").read_text())
+    assert chain[0]["init_from"] == str(moved)
+    assert [run["iteration"] for run in chain] == [3, 3] and "missing" not in chain[-1]
+    export_run(child_ckpt, tmp_path / "unmoved", results, {})  # without it: marked missing
+    assert json.loads((tmp_path / "unmoved" / "lineage.json").read_text())[-1]["missing"]
+
+
+def test_an_ancestor_with_a_frozen_chain_ends_the_walk_with_it(tmp_path):
+    """Run 4 was started from the folder run 5 now holds: walking run 4's recorded init_from
+    would loop through run 5, so run 4's frozen lineage.json is used instead."""
+    PPOTrainer(make_cfg(*NO_EVAL), tmp_path / "first").train()
+    first = tmp_path / "first" / "checkpoints" / "latest.pt"
+    PPOTrainer(make_cfg(*NO_EVAL, f"init_from={first}"), tmp_path / "second").train()
+    second = tmp_path / "second" / "checkpoints" / "latest.pt"
+    export_run(second, tmp_path / "second_export", {}, {})  # freezes [second, first]
+    frozen = json.loads((tmp_path / "second_export" / "lineage.json").read_text())
+    assert [run["iteration"] for run in frozen] == [3, 3]
+    save_checkpoint(first, load_checkpoint(second))  # first's path, taken over by another run
+    state = {
+        "config": {"run_name": "third", "init_from": str(tmp_path / "second_export" / "policy.pt")},
+        "counters": {"iteration": 1, "frames": 8, "wall_clock_s": 1.0, "resumes": 0},
+    }
+    chain = lineage(state)
+    assert chain[1:] == frozen and len(chain) == 3
+    (tmp_path / "second_export" / "lineage.json").write_text(json.dumps([{"run_name": "other"}]))
+    assert len(lineage(state)) > 3  # a frozen chain of another checkpoint is not used
+
+
 def test_lineage_marks_a_missing_ancestor(tmp_path):
     state = {
         "config": {"run_name": "child", "init_from": str(tmp_path / "gone.pt")},

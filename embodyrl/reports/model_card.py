@@ -19,7 +19,7 @@ import yaml
 from embodyrl.checkpoint import load_checkpoint
 from embodyrl.eval.plots import plot_eval_curves, plot_learning_curves
 from embodyrl.io import atomic_write
-from embodyrl.provenance import git_commit, lineage
+from embodyrl.provenance import LINEAGE_FILE, git_commit, lineage
 from embodyrl.reports.tables import (
     comparison_table,
     criteria_lines,
@@ -32,7 +32,7 @@ from embodyrl.reports.tables import (
 CURVE_KEYS = ("eval/return", "eval/tracking_xy", "train/episode_return", "train/tracking_xy")
 
 
-LINEAGE = "lineage.json"
+LINEAGE = LINEAGE_FILE
 
 
 def card_lineage(out_dir: str | Path, state: Mapping[str, Any]) -> list[dict[str, Any]]:
@@ -205,11 +205,13 @@ def export_run(
     out_dir: str | Path,
     results: Mapping[str, Any],
     verdicts: Mapping[str, Any],
+    lineage_parent: str | Path | None = None,
     **details: Any,
 ) -> Path:
     """Copy the checkpoint (unless it already is ``out_dir/policy.pt``), its metrics CSV and
-    a learning-curve PNG to ``out_dir``, write ``eval.json`` (``details``: the keywords of
-    :func:`write_evaluation`: notes, videos, protocol) and render ``MODEL_CARD.md``.
+    a learning-curve PNG to ``out_dir``, freeze its lineage (``lineage_parent``: where its
+    ``init_from`` parent lives now, if it moved), write ``eval.json`` (``details``: the
+    keywords of :func:`write_evaluation`: notes, videos, protocol) and render ``MODEL_CARD.md``.
     Returns the card's path."""
     checkpoint, out = Path(checkpoint), Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -227,7 +229,8 @@ def export_run(
                 plot_learning_curves(
                     metrics_csv, out / "learning_curve.png", y_keys=keys, title=out.name
                 )
-        atomic_write(out / LINEAGE, json.dumps(lineage(state), indent=2) + "\n")
+        parent = str(lineage_parent) if lineage_parent else None
+        atomic_write(out / LINEAGE, json.dumps(lineage(state, parent=parent), indent=2) + "\n")
     write_evaluation(out, results, verdicts, **details)
     return render_card(out, state)
 
