@@ -40,6 +40,7 @@ SETTINGS: tuple[str, ...] = (
     "randomization.mid_episode_prob",
     "randomization.curriculum.*",
     "ppo.lr",
+    "ppo.lr_schedule",
     "ppo.entropy_coeff",
 )
 SCALES = "env.rewards.scales."
