@@ -18,7 +18,9 @@ Oracle's lies below No Adaptation's the description does not help ("oracle below
 returns are reported instead and the condition is left out of the mean. The hard conditions
 are all but the intact robot's (``nominal`` and ``nominal_*``).
 
-Targets per adapter: mean S over the hard conditions with a gap >= 0.8; survival >= 0.8 on
+Targets per adapter: mean S over the hard conditions with a gap >= 0.8, each S capped at 1
+for the verdict (beating the Oracle on one body does not make up for a shortfall on another;
+the uncapped mean is reported beside it); survival >= 0.8 on
 ``fr_leg_0.3`` and ``payload_5kg``; and never below No Adaptation beyond its interval (the
 adapter's return interval entirely below No Adaptation's is a violation, in any condition).
 """
@@ -145,7 +147,9 @@ def _condition(rows: dict[str, dict[str, Any]], adapters: list[str]) -> dict[str
 
 def _targets(label: str, conditions: Mapping[str, Mapping[str, Any]]) -> dict[str, Any]:
     hard = [c for c, e in conditions.items() if is_hard(c) and e["share_closed"][label] is not None]
-    mean = sum(conditions[c]["share_closed"][label] for c in hard) / len(hard) if hard else None
+    shares = [conditions[c]["share_closed"][label] for c in hard]
+    mean = sum(min(x, 1.0) for x in shares) / len(hard) if hard else None
+    uncapped = sum(shares) / len(hard) if hard else None
     survival = {}
     for cond in SURVIVAL_CONDITIONS:
         value = conditions[cond]["rows"][label]["survival"] if cond in conditions else None
@@ -163,7 +167,8 @@ def _targets(label: str, conditions: Mapping[str, Mapping[str, Any]]) -> dict[st
     ]
     return {
         "mean_share_closed": {
-            "value": mean,
+            "value": mean,  # each share capped at 1
+            "uncapped": uncapped,
             "threshold": MEAN_SHARE_TARGET,
             "conditions": hard,
             "passed": mean is not None and mean >= MEAN_SHARE_TARGET,
@@ -275,7 +280,10 @@ def _target_lines(label: str, t: Mapping[str, Any]) -> list[str]:
     if mean["value"] is None:
         mean_text = "no hard condition has a gap beyond noise, S is undefined"
     else:
-        mean_text = f"mean S {mean['value']:.2f} over {', '.join(mean['conditions'])}"
+        mean_text = (
+            f"mean S {mean['value']:.2f} with each S capped at 1, {mean['uncapped']:.2f} "
+            f"uncapped, over {', '.join(mean['conditions'])}"
+        )
     survival = ", ".join(
         f"{c} {'not evaluated' if v['value'] is None else format(v['value'], '.2f')}"
         for c, v in t["survival"]["conditions"].items()

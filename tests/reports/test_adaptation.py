@@ -116,7 +116,7 @@ def test_share_of_the_gap_closed_and_no_gap():
     assert data["protocol"]["hard_conditions"] == ["fr_leg_0.3", "payload_5kg", "fl_locked"]
     mean = data["targets"]["explicit"]["mean_share_closed"]
     assert mean["conditions"] == ["fr_leg_0.3", "fl_locked"]  # payload (no gap) left out
-    assert mean["value"] == pytest.approx((0.75 + 0.9) / 2)
+    assert mean["value"] == pytest.approx((0.75 + 0.9) / 2) == mean["uncapped"]
     assert data["protocol"]["adapters"]["latent"]["adapter"]["checkpoint_md5"] == "l" * 32
     assert data["protocol"]["seed"] == 123
 
@@ -145,6 +145,16 @@ def test_targets_verdicts():
     assert violations[0]["return_ci_high"] == 32.0
     assert violations[0]["no_adaptation_return_ci_low"] == 38.0
     assert not latent["never_below_no_adaptation"]["passed"]
+
+
+def test_a_share_above_one_is_capped_in_the_verdict():
+    """Beating the Oracle on FL locked (S = 1.9) must not make up for FR 0.3 (S = 0.3)."""
+    base, ad = base_eval(), adapters()
+    ad["explicit"]["results"]["fr_leg_0.3"]["adaptive"] = row(46.0)  # S = 0.3 (gap 40 -> 60)
+    ad["explicit"]["results"]["fl_locked"]["adaptive"] = row(48.0)  # S = 1.9 (gap 10 -> 30)
+    mean = combine(base, ad)["targets"]["explicit"]["mean_share_closed"]
+    assert mean["uncapped"] == pytest.approx((0.3 + 1.9) / 2)  # 1.1: would pass
+    assert mean["value"] == pytest.approx((0.3 + 1.0) / 2) and not mean["passed"]
 
 
 def test_without_a_gap_anywhere_the_mean_is_undefined_and_fails():
