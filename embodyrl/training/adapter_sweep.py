@@ -29,6 +29,7 @@ from tqdm import tqdm
 
 from embodyrl.checkpoint import load_checkpoint
 from embodyrl.config_utils import dataclass_from_dict, to_plain
+from embodyrl.data import dataset_paths
 from embodyrl.data.dataset import CARD
 from embodyrl.io import atomic_write, file_sha256
 from embodyrl.modules.adapters import AdapterConfig, load_adapter
@@ -139,7 +140,12 @@ def _entry(result: dict, run_dir: Path, overrides: Mapping, budget: dict, second
 
 
 def _protocol(base_cfg: dict, budget: dict) -> dict:
-    card_path = Path(base_cfg["dataset"]) / CARD
+    paths = dataset_paths(base_cfg["dataset"])
+    if len(paths) != 1:
+        raise ValueError(
+            f"dataset={paths}: a sweep compares variants on one dataset; give one directory"
+        )
+    card_path = Path(paths[0]) / CARD
     card = json.loads(card_path.read_text())
     train = {k: v for k, v in base_cfg["train"].items() if k not in BUDGET}
     return {

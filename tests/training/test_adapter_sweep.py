@@ -103,6 +103,9 @@ def test_unknown_names_are_named(dataset, tmp_path, calls):
         sweep.run_sweep(base(dataset), {"bad": {"encodr": "gru"}}, tmp_path, {"max_steps": 10})
     with pytest.raises(ValueError, match="unknown budget keys \\['steps'\\]"):
         sweep.run_sweep(base(dataset), VARIANTS, tmp_path, {"steps": 10})
+    union = {**base(dataset), "dataset": [str(dataset), str(dataset)]}
+    with pytest.raises(ValueError, match="a sweep compares variants on one dataset"):
+        sweep.run_sweep(union, VARIANTS, tmp_path, {"max_steps": 10})
     assert calls == []
 
 
