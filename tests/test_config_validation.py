@@ -88,3 +88,19 @@ def test_the_recipe_defaults_are_the_dataclass_defaults():
         assert getattr(cfg, section) == getattr(default, section), section
     for key in ("seed", "run_name", "num_envs", "steps_per_env", "total_frames", "max_minutes"):
         assert getattr(cfg, key) == getattr(default, key), key
+
+
+@pytest.mark.parametrize("preset", sorted(p.stem for p in (CONFIGS / "preset").glob("*.yaml")))
+def test_every_preset_composes_into_a_valid_train_config(preset):
+    with initialize_config_dir(config_dir=str(CONFIGS), version_base="1.3"):
+        cfg = TrainConfig.from_cfg(compose("ppo_urma", overrides=[f"preset={preset}"]))
+    assert cfg.total_frames >= 1
+
+
+def test_base_settle_is_base_drift_with_a_linear_decay():
+    with initialize_config_dir(config_dir=str(CONFIGS), version_base="1.3"):
+        drift = compose("ppo_urma", overrides=["preset=base_drift"])
+        settle = compose("ppo_urma", overrides=["preset=base_settle"])
+    assert settle.env == drift.env and settle.randomization == drift.randomization
+    assert drift.ppo.lr_schedule == "adaptive" and settle.ppo.lr_schedule == "linear"
+    assert settle.total_frames == 500 * settle.num_envs * settle.steps_per_env
