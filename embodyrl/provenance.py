@@ -33,11 +33,17 @@ def _frozen_chain(checkpoint: Path, state: Mapping[str, Any]) -> list[dict[str, 
     if not path.is_file():
         return None
     chain = json.loads(path.read_text())
-    c = state["counters"]
-    mine = {"run_name": state.get("config", {}).get("run_name", "?"),
-            **{k: c[k] for k in LINEAGE_COUNTERS}}  # fmt: skip
     first = {k: v for k, v in (chain[0] if chain else {}).items() if k != "init_from"}
-    return chain if first == mine else None
+    return chain if first == _entry(state) else None
+
+
+def _entry(state: Mapping[str, Any]) -> dict[str, Any]:
+    """A checkpoint's lineage entry: its run name and ``LINEAGE_COUNTERS``."""
+    c = state["counters"]
+    return {
+        "run_name": state.get("config", {}).get("run_name", "?"),
+        **{k: c[k] for k in LINEAGE_COUNTERS},
+    }
 
 
 def lineage(
@@ -56,8 +62,8 @@ def lineage(
     chain: list[dict[str, Any]] = []
     override = parent
     while True:
-        cfg, c = state.get("config", {}), state["counters"]
-        chain.append({"run_name": cfg.get("run_name", "?"), **{k: c[k] for k in LINEAGE_COUNTERS}})
+        cfg = state.get("config", {})
+        chain.append(_entry(state))
         parent = override or state.get("init_from") or cfg.get("init_from")
         override = None  # only the first hop
         if not parent or len(chain) > max_depth:
