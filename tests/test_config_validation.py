@@ -104,3 +104,16 @@ def test_base_settle_is_base_drift_with_a_linear_decay():
     assert settle.env == drift.env and settle.randomization == drift.randomization
     assert drift.ppo.lr_schedule == "adaptive" and settle.ppo.lr_schedule == "linear"
     assert settle.total_frames == 500 * settle.num_envs * settle.steps_per_env
+
+
+def test_base_trim_is_base_settle_with_the_heading_terms_doubled():
+    with initialize_config_dir(config_dir=str(CONFIGS), version_base="1.3"):
+        settle = compose("ppo_urma", overrides=["preset=base_settle"])
+        trim = compose("ppo_urma", overrides=["preset=base_trim"])
+    s_scales, t_scales = settle.env.rewards.scales, trim.env.rewards.scales
+    changed = {k for k in t_scales if t_scales[k] != s_scales.get(k)}
+    assert changed == {"heading", "heading_drift"}
+    for k in changed:
+        assert t_scales[k] == 2 * s_scales[k]
+    assert trim.randomization == settle.randomization and trim.ppo == settle.ppo
+    assert trim.total_frames == 400 * trim.num_envs * trim.steps_per_env
