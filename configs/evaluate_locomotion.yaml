@@ -7,7 +7,8 @@ checkpoint: ???
 # Set names (configs/conditions/*.yaml), condition names or inline mappings. (Not called
 # `conditions`: Hydra reserves that name for the configs/conditions/ folder.)
 eval_conditions: [hardware, nominal_commands, locked_legs]
-descriptions: [true, nominal]  # true (Oracle), nominal (No Adaptation) or a condition's name
+descriptions: [true, nominal]  # true (Oracle), nominal (No Adaptation), adaptable (the truth in the
+                               # adapter's columns, canonical PD gains) or a condition's name
 adapter: null             # an adapter checkpoint: adds the adaptive policy's row (`adaptive`);
                           # with descriptions=[] that row only (same trials as the others)
 adapter_body: estimate    # estimate | nominal: feed the canonical body description instead of the

@@ -1,9 +1,11 @@
 """Description probes: run a policy on the true description, the canonical Go2's, or another
-condition's (``description=true|nominal|<condition>``).
+condition's (``description=true|nominal|adaptable|<condition>``).
 
 ``true`` is the paper's *Oracle* (the env's own description); ``nominal`` its *No Adaptation*
-baseline (the base policy told it is the intact Go2); a condition name gives every trial that
-condition's description (its embodiment on the nominal robot, without the band's draws).
+baseline (the base policy told it is the intact Go2); ``adaptable`` the truth in the columns an
+explicit adapter estimates and the canonical Go2's in the rest (PD gains, structure): the
+Oracle an explicit adapter can reach; a condition name gives every trial that condition's
+description (its embodiment on the nominal robot, without the band's draws).
 """
 
 from __future__ import annotations
@@ -14,14 +16,23 @@ from typing import Any
 from tensordict.nn import TensorDictModuleBase, TensorDictSequential
 
 from embodyrl.eval.rollout import base_go2
-from embodyrl.modules.description_source import description_source_of, nominal_description_source
+from embodyrl.modules.description_source import (
+    adaptable_truth_source,
+    description_source_of,
+    nominal_description_source,
+)
 from embodyrl.tasks.condition_env import make_condition_env
 from embodyrl.tasks.conditions import resolve_conditions
 
-TRUE, NOMINAL = "true", "nominal"
+TRUE, NOMINAL, ADAPTABLE = "true", "nominal", "adaptable"
 ADAPTIVE = "adaptive"
 """The adaptive policy's row (:mod:`embodyrl.eval.estimates`): its own estimate, no source."""
-LABELS = {TRUE: "Oracle", NOMINAL: "No Adaptation", ADAPTIVE: "Adaptive"}
+LABELS = {
+    TRUE: "Oracle",
+    NOMINAL: "No Adaptation",
+    ADAPTABLE: "Oracle (adapter's columns)",
+    ADAPTIVE: "Adaptive",
+}
 
 
 def description_name(value: Any) -> str:
@@ -29,7 +40,7 @@ def description_name(value: Any) -> str:
     if value is True:
         return TRUE
     if not isinstance(value, str) or not value:
-        raise ValueError(f"description={value!r}: use true, nominal or a condition name")
+        raise ValueError(f"description={value!r}: use true, nominal, adaptable or a condition name")
     return value
 
 
@@ -42,12 +53,14 @@ def probe_policy(
         return policy
     if name == NOMINAL:
         source = nominal_description_source()
+    elif name == ADAPTABLE:
+        source = adaptable_truth_source()
     else:
         try:
             condition = resolve_conditions([name])[0]
         except ValueError as e:
             raise ValueError(
-                f"description={name!r}: not true, nominal or a condition ({e})"
+                f"description={name!r}: not true, nominal, adaptable or a condition ({e})"
             ) from None
         env = make_condition_env(condition, 1, seed=0, env_cfg=env_cfg, band=None, nthread=1)
         env.reset()
@@ -56,4 +69,4 @@ def probe_policy(
     return TensorDictSequential(source, policy)
 
 
-__all__ = ["ADAPTIVE", "LABELS", "NOMINAL", "TRUE", "description_name", "probe_policy"]
+__all__ = ["ADAPTABLE", "ADAPTIVE", "LABELS", "NOMINAL", "TRUE", "description_name", "probe_policy"]

@@ -4,7 +4,9 @@ Placed before a policy (``TensorDictSequential(source, policy)``), a :class:`Des
 overwrites ``("embodiment", "joint_description")`` and ``("embodiment", "body_description")``
 with a fixed description, e.g. the canonical Go2's (:func:`nominal_description_source`: the
 paper's *No Adaptation* baseline) or another condition's. The *Oracle* needs no source: the
-env already reports the true description.
+env already reports the true description. :class:`AdaptableTruthSource` keeps the truth in the
+columns an explicit adapter estimates and the canonical Go2's everywhere else: the best input
+an explicit adapter could give the policy.
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 
 from embodyrl.envs import Go2Env
+from embodyrl.envs.description import ADAPTABLE_COLUMNS
 from embodyrl.keys import BODY_DESCRIPTION, JOINT_DESCRIPTION
 
 
@@ -42,6 +45,35 @@ class DescriptionSource(TensorDictModuleBase):
         return tensordict
 
 
+class AdaptableTruthSource(TensorDictModuleBase):
+    """The env's true joint description with every column an explicit adapter does not
+    estimate (structure, velocity limit, Kp, Kd) replaced by ``canonical`` [J, D]'s; the body
+    description is kept. So a probe with it separates what knowing the adapter's targets is
+    worth from what the Oracle gains by also knowing the PD gains."""
+
+    in_keys = [JOINT_DESCRIPTION]
+    out_keys = [JOINT_DESCRIPTION]
+
+    def __init__(self, canonical: torch.Tensor) -> None:
+        super().__init__()
+        canonical = torch.as_tensor(canonical, dtype=torch.float32)
+        if canonical.dim() != 2:
+            raise ValueError(
+                f"canonical must be one joint description [J, D], got {tuple(canonical.shape)}"
+            )
+        keep = torch.zeros(canonical.shape[-1], dtype=torch.bool)
+        keep[list(ADAPTABLE_COLUMNS.values())] = True
+        self.register_buffer("canonical", canonical.clone())
+        self.register_buffer("keep", keep)
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        true = tensordict.get(JOINT_DESCRIPTION)
+        tensordict.set(
+            JOINT_DESCRIPTION, torch.where(self.keep, true, self.canonical.to(true.dtype))
+        )
+        return tensordict
+
+
 def description_source_of(env: Go2Env, env_index: int = 0) -> DescriptionSource:
     """A source that gives every env the description env ``env_index`` of ``env`` has now."""
     joint, body = env.description()
@@ -53,4 +85,15 @@ def nominal_description_source() -> DescriptionSource:
     return description_source_of(Go2Env(num_envs=1, seed=0, nthread=1))
 
 
-__all__ = ["DescriptionSource", "description_source_of", "nominal_description_source"]
+def adaptable_truth_source() -> AdaptableTruthSource:
+    """:class:`AdaptableTruthSource` completed with the canonical Go2's columns."""
+    return AdaptableTruthSource(nominal_description_source().joint_description)
+
+
+__all__ = [
+    "AdaptableTruthSource",
+    "DescriptionSource",
+    "adaptable_truth_source",
+    "description_source_of",
+    "nominal_description_source",
+]

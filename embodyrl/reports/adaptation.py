@@ -3,7 +3,9 @@ Adaptation gap in return that each adapter closes (issue 12).
 
 Inputs are ``eval.json`` files of ``recipes/evaluate_locomotion.py``: one *base* evaluation
 holding the ``true`` (Oracle) and ``nominal`` (No Adaptation) rows, and one evaluation per
-adapter label holding its ``adaptive`` row (``adapter=<checkpoint> descriptions=[]``). They are
+adapter label holding its ``adaptive`` row (``adapter=<checkpoint> descriptions=[]``), or, for
+the ceiling an explicit adapter can reach, an ``adaptable`` row (``descriptions=[adaptable]``:
+the truth in the adapter's columns, canonical PD gains) compared like an adapter. They are
 combined only when they ran the same trials: the same policy checkpoint (md5), seed, trials,
 evaluation band, failure rule, episode length and condition configs; anything else is a
 ``ValueError`` naming the field and both values.
@@ -32,7 +34,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from embodyrl.eval.descriptions import ADAPTIVE, LABELS, NOMINAL, TRUE
+from embodyrl.eval.descriptions import ADAPTABLE, ADAPTIVE, LABELS, NOMINAL, TRUE
 from embodyrl.reports.tables import markdown_table, survival_cell
 
 MEAN_SHARE_TARGET = 0.8
@@ -66,6 +68,16 @@ ROW_METRICS = (
     "trunk_mass_abs_error_kg",
     "estimate_rmse",
 )
+
+
+#: The row an adapter label's evaluation supplies, in order of preference.
+ADAPTER_ROWS = (ADAPTIVE, ADAPTABLE)
+
+
+def adapter_row(ev: Mapping[str, Any], condition: str) -> Mapping[str, Any] | None:
+    """The ``adaptive`` (else ``adaptable``) row of ``condition`` in evaluation ``ev``."""
+    rows = ev["results"].get(condition, {})
+    return next((rows[k] for k in ADAPTER_ROWS if k in rows), None)
 
 
 def is_hard(condition: str) -> bool:
@@ -193,7 +205,7 @@ def combine(
     recorded with their md5 in the protocol block."""
     if not adapter_evals:
         raise ValueError("no adapter evaluation to compare (give at least one label=eval.json)")
-    clash = sorted(set(adapter_evals) & {TRUE, NOMINAL, ADAPTIVE, "base"})
+    clash = sorted(set(adapter_evals) & {TRUE, NOMINAL, *ADAPTER_ROWS, "base"})
     if clash:
         raise ValueError(f"adapter labels {clash} are reserved; use e.g. explicit, latent")
     base_protocol = base_eval.get("protocol") or {}
@@ -204,22 +216,17 @@ def combine(
     common, dropped = {}, []
     for cond, by_desc in base_results.items():
         present = TRUE in by_desc and NOMINAL in by_desc
-        present = present and all(
-            ADAPTIVE in ev["results"].get(cond, {}) for ev in adapter_evals.values()
-        )
-        if not present:
+        rows = {a: adapter_row(ev, cond) for a, ev in adapter_evals.items()}
+        if not present or any(row is None for row in rows.values()):
             dropped.append(cond)
             continue
-        sources = {
-            TRUE: by_desc[TRUE],
-            **{a: adapter_evals[a]["results"][cond][ADAPTIVE] for a in adapters},
-        }
+        sources = {TRUE: by_desc[TRUE], **rows}
         sources[NOMINAL] = by_desc[NOMINAL]
         common[cond] = {k: {m: s[m] for m in ROW_METRICS if m in s} for k, s in sources.items()}
     if not common:
         raise ValueError(
             "no condition has the Oracle and No Adaptation rows in the base evaluation and an "
-            "adaptive row in every adapter evaluation"
+            "adaptive (or adaptable) row in every adapter evaluation"
         )
     conditions = {cond: _condition(rows, adapters) for cond, rows in common.items()}
     paths = paths or {}

@@ -6,13 +6,19 @@ from __future__ import annotations
 import pytest
 import torch
 
+from embodyrl.envs.description import ADAPTABLE_COLUMNS
 from embodyrl.eval.conditions import as_conditions, evaluate_conditions, group_by_command
 from embodyrl.eval.descriptions import probe_policy
 from embodyrl.eval.locomotion import evaluate_trials
 from embodyrl.eval.rollout import run_trials
 from embodyrl.keys import BODY_DESCRIPTION, JOINT_DESCRIPTION
 from embodyrl.modules import URMAConfig, make_urma_actor
-from embodyrl.modules.description_source import DescriptionSource, nominal_description_source
+from embodyrl.modules.description_source import (
+    AdaptableTruthSource,
+    DescriptionSource,
+    adaptable_truth_source,
+    nominal_description_source,
+)
 from embodyrl.tasks.band import EvaluationBand
 from embodyrl.tasks.condition_env import make_condition_env
 from embodyrl.tasks.conditions import resolve_conditions
@@ -62,6 +68,26 @@ def test_description_sources_overwrite_what_the_policy_reads(policy):
     assert probe_policy(policy, True) is policy  # YAML's `true` is the Oracle
     with pytest.raises(ValueError, match="description='nobody'"):
         probe_policy(policy, "nobody")
+
+
+def test_the_adaptable_probe_keeps_the_truth_in_the_adapter_columns_only(policy):
+    # The band draws Kp, Kd and motor strength per joint: the true description differs from the
+    # canonical one both in an adaptable column (torque limit) and in others (Kp, Kd).
+    td = make_condition_env("payload_5kg", 3, seed=0, band=BAND).reset()
+    canonical = nominal_description_source().joint_description
+    fed = adaptable_truth_source()(td.clone())
+    kept = list(ADAPTABLE_COLUMNS.values())
+    others = [c for c in range(canonical.shape[-1]) if c not in kept]
+    true_joint = td[JOINT_DESCRIPTION]
+    assert torch.equal(fed[JOINT_DESCRIPTION][..., kept], true_joint[..., kept])
+    assert torch.equal(
+        fed[JOINT_DESCRIPTION][..., others], canonical[..., others].expand(3, -1, -1)
+    )
+    assert not torch.equal(true_joint[..., others], fed[JOINT_DESCRIPTION][..., others])
+    assert torch.equal(fed[BODY_DESCRIPTION], td[BODY_DESCRIPTION])  # the payload is kept
+    assert probe_policy(policy, "adaptable")(td.clone())["action"].shape == (3, 12)
+    with pytest.raises(ValueError, match="one joint description"):
+        AdaptableTruthSource(torch.zeros(2, 12, 13))
 
 
 def test_oracle_and_no_adaptation_meet_the_same_trials(policy):

@@ -200,6 +200,21 @@ def test_only_conditions_present_in_all_are_compared():
         combine(base_eval(), {"nominal": adapter_eval(EXPLICIT, "e" * 32)})
 
 
+def test_an_adaptable_row_is_compared_like_an_adapter():
+    # descriptions=[adaptable]: the ceiling of an explicit adapter, on the same trials.
+    ceiling = {"protocol": copy.deepcopy(PROTOCOL), "results": {}}
+    ceiling["results"] = {c: {"adaptable": row(o - 1.0)} for c, (o, _) in BASE_RETURNS.items()}
+    data = combine(base_eval(), {"explicit_ceiling": ceiling, **adapters()})
+    share = data["conditions"]["fr_leg_0.3"]["share_closed"]["explicit_ceiling"]
+    assert share == pytest.approx((59.0 - 40.0) / (60.0 - 40.0))
+    del ceiling["results"]["fl_locked"]["adaptable"]  # neither row: the condition is dropped
+    assert combine(base_eval(), {"explicit_ceiling": ceiling})["protocol"][
+        "dropped_conditions"
+    ] == ["fl_locked"]
+    with pytest.raises(ValueError, match="reserved"):
+        combine(base_eval(), {"adaptable": ceiling})
+
+
 def test_lines_render_rows_shares_and_verdicts():
     lines = adaptation_lines(combine(base_eval(), adapters()))
     text = "\n".join(lines)
