@@ -16,8 +16,8 @@ from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 
 from embodyrl.envs import Go2Env
-from embodyrl.envs.description import ADAPTABLE_COLUMNS
 from embodyrl.keys import BODY_DESCRIPTION, JOINT_DESCRIPTION
+from embodyrl.modules.adaptive_policy import ExplicitDescription, canonical_joint_description
 
 
 class DescriptionSource(TensorDictModuleBase):
@@ -49,7 +49,8 @@ class AdaptableTruthSource(TensorDictModuleBase):
     """The env's true joint description with every column an explicit adapter does not
     estimate (structure, velocity limit, Kp, Kd) replaced by ``canonical`` [J, D]'s; the body
     description is kept. So a probe with it separates what knowing the adapter's targets is
-    worth from what the Oracle gains by also knowing the PD gains."""
+    worth from what the Oracle gains by also knowing the PD gains. The completion is the
+    adaptive policy's own (:class:`~embodyrl.modules.adaptive_policy.ExplicitDescription`)."""
 
     in_keys = [JOINT_DESCRIPTION]
     out_keys = [JOINT_DESCRIPTION]
@@ -61,16 +62,12 @@ class AdaptableTruthSource(TensorDictModuleBase):
             raise ValueError(
                 f"canonical must be one joint description [J, D], got {tuple(canonical.shape)}"
             )
-        keep = torch.zeros(canonical.shape[-1], dtype=torch.bool)
-        keep[list(ADAPTABLE_COLUMNS.values())] = True
-        self.register_buffer("canonical", canonical.clone())
-        self.register_buffer("keep", keep)
+        self.complete = ExplicitDescription(canonical)
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         true = tensordict.get(JOINT_DESCRIPTION)
-        tensordict.set(
-            JOINT_DESCRIPTION, torch.where(self.keep, true, self.canonical.to(true.dtype))
-        )
+        params = true.index_select(-1, self.complete.columns)
+        tensordict.set(JOINT_DESCRIPTION, self.complete(params).to(true.dtype))
         return tensordict
 
 
@@ -86,8 +83,9 @@ def nominal_description_source() -> DescriptionSource:
 
 
 def adaptable_truth_source() -> AdaptableTruthSource:
-    """:class:`AdaptableTruthSource` completed with the canonical Go2's columns."""
-    return AdaptableTruthSource(nominal_description_source().joint_description)
+    """:class:`AdaptableTruthSource` completed with the canonical Go2's columns (the same
+    completion the adaptive policy gives its explicit estimate)."""
+    return AdaptableTruthSource(canonical_joint_description())
 
 
 __all__ = [
