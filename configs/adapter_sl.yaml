@@ -4,10 +4,11 @@
 #   python recipes/adapter_sl.py dataset=... adapter.encoder=transformer adapter.window=50
 #   python recipes/adapter_sl.py adapter_sl=smoke dataset=...                   # seconds
 #   python recipes/adapter_sl.py adapter_sl=paper dataset=...                   # F = 128
+#   python recipes/adapter_sl.py adapter_sl=gains dataset=...                   # + Kp, Kd
 #   python recipes/adapter_sl.py resume=runs/adapter_sl/<run>                   # continue a run
 defaults:
   - _self_
-  - adapter_sl: null        # smoke | paper
+  - adapter_sl: null        # smoke | paper | gains
 
 seed: 0
 run_name: adapter_sl
@@ -26,6 +27,8 @@ adapter:                    # embodyrl.modules.adapters.AdapterConfig (CPU-sized
   joint_layers: 2
   heads: 4
   head_hidden: 64
+  columns: [nominal, torque_limit, range_min, range_max]  # explicit: the paper's four; + kp, kd
+                            # (adapter_sl=gains) for an evaluation whose bodies draw PD gains
 
 train:
   batch_size: 128

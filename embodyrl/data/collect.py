@@ -39,6 +39,7 @@ from embodyrl.data.dataset import (
     LATENT_TARGET,
     PROGRESS,
     STEP,
+    STORED_COLUMNS,
     TRAJ,
     DatasetStorage,
     read_json,
@@ -46,7 +47,7 @@ from embodyrl.data.dataset import (
 )
 from embodyrl.data.grid import CollectionGrid, split_trajectories
 from embodyrl.envs import Go2EnvConfig
-from embodyrl.envs.description import ADAPTABLE_COLUMNS
+from embodyrl.envs.description import column_indices
 from embodyrl.io import file_sha256
 from embodyrl.keys import (
     BODY_DESCRIPTION,
@@ -123,7 +124,7 @@ def step_rows(batch: TensorDict, encoder: torch.nn.Module) -> TensorDict:
         {
             STEP: batch.get(STEP_COUNT)[..., 0],
             FEATURES: batch.get(HISTORY)[..., -1, :],
-            JOINT_PARAMS: joint[..., list(ADAPTABLE_COLUMNS.values())],
+            JOINT_PARAMS: joint[..., column_indices(STORED_COLUMNS)],
             BODY_TARGET: batch.get(BODY_DESCRIPTION),
             LATENT_TARGET: latent,
             **{name: batch.get(embodiment_term(name)) for name in GRID_KEYS},
@@ -173,6 +174,7 @@ class Collection:
             "split": self.split,
             "steps_per_trajectory": self.cfg.steps,
             "latent_dim": self.latent_dim,
+            "joint_param_columns": list(STORED_COLUMNS),
             "features": {"names": list(FEATURE_NAMES), **self.feature_scales},
             "env": self.env_cfg,
             "nuisance_terms": self.terms,
@@ -186,6 +188,8 @@ class Collection:
 
     def _check_same(self, old: dict, new: dict) -> None:
         diff = [k for k in IDENTITY if old["config"].get(k) != new["config"].get(k)]
+        if old.get("joint_param_columns") != new["joint_param_columns"]:
+            diff.append(f"joint_param_columns ({old.get('joint_param_columns')} on disk)")
         if old["base_policy"]["sha256"] != new["base_policy"]["sha256"]:
             diff.append("base_policy (sha256 " + old["base_policy"]["sha256"][:12] + " on disk)")
         if diff:

@@ -11,10 +11,14 @@ Every trajectory has the same number of steps and sits contiguously at a fixed p
 split (its rank among the split's trajectories x steps), so a killed collection leaves
 finished trajectories intact and a rerun rewrites only unfinished ones. Row keys
 (``ROW_KEYS``): ``traj``, ``step_count`` (steps since the episode's reset; the env resets
-fallen robots inside a trajectory), ``features`` [J, 8], the targets ``joint_params`` [J, 4]
-(``ADAPTABLE_COLUMNS`` of the true joint description), ``body_description`` [1] and
+fallen robots inside a trajectory), ``features`` [J, 8], the targets ``joint_params`` [J, 6]
+(``ESTIMABLE_COLUMNS`` of the true joint description, named in the card's
+``joint_param_columns``; datasets made before the PD gains were stored hold the four
+``ADAPTABLE_COLUMNS``), ``body_description`` [1] and
 ``joint_latent`` [J, L] (the frozen E_lat of the true joint description), and the grid values
 ``joint_limit_scale`` [4], ``trunk_mass_offset`` [1].
+
+A reader serves the stored columns an adapter estimates (:meth:`EmbodimentDataset.select_columns`).
 
 A window ending at row ``e`` holds rows ``e - T + 1 .. e``; steps before the episode's reset
 (``d > step_count[e]`` steps back) are zeroed and masked, exactly as
@@ -31,6 +35,7 @@ import torch
 from tensordict import TensorDict
 
 from embodyrl.adaptation import NUM_FEATURES
+from embodyrl.envs.description import ADAPTABLE_COLUMNS, ESTIMABLE_COLUMNS, check_columns
 from embodyrl.io import atomic_write
 from embodyrl.keys import HISTORY, HISTORY_MASK
 
@@ -43,6 +48,8 @@ JOINT_PARAMS, BODY_TARGET, LATENT_TARGET = "joint_params", "body_description", "
 JOINT_LIMIT_SCALE, TRUNK_MASS_OFFSET = "joint_limit_scale", "trunk_mass_offset"
 TARGET_KEYS = (JOINT_PARAMS, BODY_TARGET, LATENT_TARGET)
 GRID_KEYS = (JOINT_LIMIT_SCALE, TRUNK_MASS_OFFSET)
+#: The columns of ``joint_params`` this code stores (the card's ``joint_param_columns``).
+STORED_COLUMNS = tuple(ESTIMABLE_COLUMNS)
 ROW_KEYS = (TRAJ, STEP, FEATURES, *TARGET_KEYS, *GRID_KEYS)
 
 
@@ -53,7 +60,7 @@ def row_shapes(num_joints: int, latent_dim: int) -> dict[str, tuple[tuple[int, .
         TRAJ: ((), torch.int64),
         STEP: ((), torch.int64),
         FEATURES: ((num_joints, NUM_FEATURES), f32),
-        JOINT_PARAMS: ((num_joints, 4), f32),
+        JOINT_PARAMS: ((num_joints, len(STORED_COLUMNS)), f32),
         BODY_TARGET: ((1,), f32),
         LATENT_TARGET: ((num_joints, latent_dim), f32),
         JOINT_LIMIT_SCALE: ((4,), f32),
@@ -153,6 +160,28 @@ class EmbodimentDataset:
         slots = torch.tensor([i for i, k in enumerate(trajs) if k in finished])
         self.rows = (slots[:, None] * self.steps + torch.arange(self.steps)).reshape(-1)
         self.num_joints, self.latent_dim = self.data[LATENT_TARGET].shape[1:]
+        self.stored_columns = tuple(self.card.get("joint_param_columns", ADAPTABLE_COLUMNS))
+        width = self.data[JOINT_PARAMS].shape[-1]
+        if width != len(self.stored_columns):
+            raise ValueError(
+                f"{self.root}: joint_params has {width} columns but its card names "
+                f"{len(self.stored_columns)} ({list(self.stored_columns)})"
+            )
+        self.columns = self.stored_columns
+        self._column_index: torch.Tensor | None = None
+
+    def select_columns(self, columns) -> None:
+        """Serve ``joint_params`` as the stored ``columns`` only, in that order (an explicit
+        adapter's targets); a column the dataset lacks is a ``ValueError`` naming it."""
+        columns = check_columns(columns, "columns")
+        missing = [c for c in columns if c not in self.stored_columns]
+        if missing:
+            raise ValueError(
+                f"dataset {self.root} stores joint_params columns {list(self.stored_columns)}, "
+                f"not {missing}: collect it again with this code (recipes/collect.py)"
+            )
+        self.columns = columns
+        self._column_index = torch.tensor([self.stored_columns.index(c) for c in columns])
 
     def __len__(self) -> int:
         return len(self.rows)
@@ -167,6 +196,8 @@ class EmbodimentDataset:
         feats = self.data[FEATURES][idx.reshape(-1)].reshape(*idx.shape, self.num_joints, -1)
         feats = feats * mask[..., None, None]
         out = self.data[ends].exclude(FEATURES, STEP).to_tensordict()
+        if self._column_index is not None:
+            out.set(JOINT_PARAMS, out.get(JOINT_PARAMS).index_select(-1, self._column_index))
         out.set(HISTORY, feats.transpose(1, 2).contiguous())
         out.set(HISTORY_MASK, mask)
         return out

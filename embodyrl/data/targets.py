@@ -1,7 +1,8 @@
 """The adapter's targets in a dataset batch, the supervised loss and the per-group errors.
 
-Explicit representation: per joint ``joint_params`` [B, J, 4] (``ADAPTABLE_COLUMNS`` order:
-nominal, torque limit, range min, range max; description units) and ``body_description``
+Explicit representation: per joint ``joint_params`` [B, J, P] (the adapter's ``columns``, by
+default the paper's nominal, torque limit, range min, range max; description units; the
+dataset serves them in that order, ``select_columns``) and ``body_description``
 [B, 1] (trunk-mass offset / MASS_SCALE). Latent representation: ``joint_latent`` [B, J, L]
 (the frozen E_lat of the true description) and the same body description. The loss is the
 MSE of the adapter's normalised output against the normalised targets (joint and body terms
@@ -15,9 +16,8 @@ import torch
 from tensordict import TensorDictBase
 
 from embodyrl.data.dataset import BODY_TARGET, JOINT_PARAMS, LATENT_TARGET
-from embodyrl.envs.description import ADAPTABLE_COLUMNS
 from embodyrl.keys import HISTORY, HISTORY_MASK
-from embodyrl.modules.adapters import Adapter
+from embodyrl.modules.adapters import Adapter, AdapterConfig
 
 BODY_GROUP = "trunk_mass"
 
@@ -31,10 +31,10 @@ def targets(batch: TensorDictBase, representation: str) -> tuple[torch.Tensor, t
     return batch.get(joint_target_key(representation)), batch.get(BODY_TARGET)
 
 
-def groups(representation: str) -> dict[str, slice]:
+def groups(cfg: AdapterConfig) -> dict[str, slice]:
     """Target group name -> slice of the per-joint channels (the body is ``BODY_GROUP``)."""
-    if representation == "explicit":
-        return {name: slice(i, i + 1) for i, name in enumerate(ADAPTABLE_COLUMNS)}
+    if cfg.representation == "explicit":
+        return {name: slice(i, i + 1) for i, name in enumerate(cfg.columns)}
     return {LATENT_TARGET: slice(None)}
 
 
@@ -58,7 +58,7 @@ class GroupErrors:
 
     def __init__(self, adapter: Adapter) -> None:
         self.adapter = adapter
-        self.groups = groups(adapter.cfg.representation)
+        self.groups = groups(adapter.cfg)
         self.sums: dict[str, torch.Tensor] = {}
         self.counts: dict[str, int] = {}
 

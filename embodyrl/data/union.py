@@ -59,6 +59,11 @@ class DatasetUnion:
     def __len__(self) -> int:
         return int(self.sizes.sum())
 
+    def select_columns(self, columns) -> None:
+        """:meth:`EmbodimentDataset.select_columns` on every part."""
+        for part in self.parts:
+            part.select_columns(columns)
+
     def sample(self, batch: int, window: int, generator: torch.Generator | None = None):
         """``batch`` windows with end steps drawn uniformly over every part's rows."""
         pick = torch.randint(len(self), (batch,), generator=generator)

@@ -14,7 +14,8 @@ Body (``BODY_DESC_DIM`` = 1): (trunk mass - nominal trunk mass) / ``MASS_SCALE``
 The normalisers are chosen for the Go2 so that every randomised quantity moves by O(0.1-1)
 over its range (cross-robot normalisers such as torque / 500 would squash a 50-150 %
 motor-strength change into the third decimal). The adapter's explicit targets are the
-columns marked adaptable plus the body description, in these same units.
+columns marked adaptable plus the body description, in these same units (``columns`` of the
+adapter may add the PD gains, which the randomisation also moves: ``ESTIMABLE_COLUMNS``).
 """
 
 from __future__ import annotations
@@ -50,11 +51,36 @@ JOINT_COLUMNS: tuple[str, ...] = (
 JOINT_DESC_DIM = len(JOINT_COLUMNS)
 BODY_DESC_DIM = 1
 
-#: Columns of the joint description the explicit adapter predicts, in its output order
-#: (the one definition; the adapter imports it).
+#: Columns of the joint description the paper's explicit adapter predicts, in its output
+#: order (the one definition; the adapter's default ``columns``).
 ADAPTABLE_COLUMNS: dict[str, int] = {
     k: JOINT_COLUMNS.index(k) for k in ("nominal", "torque_limit", "range_min", "range_max")
 }
+
+#: Every column the embodiment randomisation moves (the adaptable ones and the PD gains): what
+#: a dataset stores as targets and what an explicit adapter may be asked to estimate.
+ESTIMABLE_COLUMNS: dict[str, int] = {
+    k: JOINT_COLUMNS.index(k)
+    for k in ("nominal", "torque_limit", "kp", "kd", "range_min", "range_max")
+}
+
+
+def check_columns(columns, what: str = "columns") -> tuple[str, ...]:
+    """``columns`` as a tuple of distinct ``ESTIMABLE_COLUMNS`` names, or a ``ValueError``
+    naming the bad value and what is allowed."""
+    names = (columns,) if isinstance(columns, str) else tuple(columns)
+    bad = [c for c in names if c not in ESTIMABLE_COLUMNS]
+    if bad or not names or len(set(names)) != len(names):
+        raise ValueError(
+            f"{what}={list(names)}: need distinct names from {list(ESTIMABLE_COLUMNS)}"
+            + (f" ({bad} unknown)" if bad else "")
+        )
+    return names
+
+
+def column_indices(columns) -> list[int]:
+    """Indices into the joint description of the (checked) column names ``columns``."""
+    return [JOINT_COLUMNS.index(c) for c in check_columns(columns)]
 
 
 def joint_structure(model: mujoco.MjModel) -> torch.Tensor:

@@ -92,9 +92,8 @@ def evaluate_conditions(
                 fed, keep = probe_policy(policy, name, env_cfg), ()
             per_trial = evaluate_trials(env, fed, num_steps, rule, keep=keep)
             if keep:
-                per_trial = per_trial.update(
-                    estimate_metrics(per_trial.pop("kept"), per_trial["fail_step"])
-                )
+                kept, fail_step = per_trial.pop("kept"), per_trial["fail_step"]
+                per_trial = per_trial.update(estimate_metrics(kept, fail_step, adaptive.columns))
             dt = base_go2(env).dt
             env.close()
             for i, cond in enumerate(group):

@@ -8,8 +8,8 @@ appended (only its envs: the Oracle and No Adaptation envs are built exactly as 
 ``keys.ESTIMATE`` with the env's true description (which the policy itself never reads) and
 writes per-step errors under ``("eval_estimate", ...)``; :func:`estimate_metrics` turns them
 into per-trial sums over the steps before the failure, and :func:`summarize_estimates` into
-pooled numbers: the RMSE of every adaptable joint column (description units) and of all four
-together, and the trunk-mass error in kg.
+pooled numbers: the RMSE of every joint column the adapter estimates (description units),
+of the paper's four (``ADAPTABLE_COLUMNS``) together, and the trunk-mass error in kg.
 """
 
 from __future__ import annotations
@@ -27,7 +27,12 @@ from torchrl.envs import Transform
 from embodyrl.adaptation import FEATURE_NAMES, HistoryWindow
 from embodyrl.config_utils import dataclass_from_dict
 from embodyrl.envs import Go2EnvConfig
-from embodyrl.envs.description import ADAPTABLE_COLUMNS, MASS_SCALE
+from embodyrl.envs.description import (
+    ADAPTABLE_COLUMNS,
+    ESTIMABLE_COLUMNS,
+    MASS_SCALE,
+    column_indices,
+)
 from embodyrl.eval.descriptions import ADAPTIVE
 from embodyrl.keys import (
     BODY_DESCRIPTION,
@@ -39,9 +44,9 @@ from embodyrl.modules.adaptive_policy import load_adaptive_policy
 
 ERRORS = "eval_estimate"
 """Sub-key of the per-step estimate errors; eval-only."""
-JOINT_SQ = (ERRORS, "joint_sq")  # [N, 4]: squared error, mean over joints, per column
+JOINT_SQ = (ERRORS, "joint_sq")  # [N, P]: squared error, mean over joints, per estimated column
 MASS_KG = (ERRORS, "mass_kg")  # [N, 1]: estimated - true trunk-mass offset (kg)
-COLUMNS = tuple(ADAPTABLE_COLUMNS)
+COLUMNS = tuple(ESTIMABLE_COLUMNS)  # every column an adapter may estimate, in table order
 
 
 class EstimateProbe(TensorDictModuleBase):
@@ -51,13 +56,13 @@ class EstimateProbe(TensorDictModuleBase):
     in_keys = [JOINT_DESCRIPTION, BODY_DESCRIPTION, EST_BODY_DESCRIPTION]
     out_keys = [MASS_KG]
 
-    def __init__(self, explicit: bool) -> None:
+    def __init__(self, explicit: bool, columns=tuple(ADAPTABLE_COLUMNS)) -> None:
         super().__init__()
         self.explicit = explicit
         if explicit:
             self.in_keys = [*self.in_keys, EST_JOINT_PARAMS]
             self.out_keys = [MASS_KG, JOINT_SQ]
-        self.register_buffer("columns", torch.tensor(list(ADAPTABLE_COLUMNS.values())))
+        self.register_buffer("columns", torch.tensor(column_indices(columns)))
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         mass = tensordict.get(EST_BODY_DESCRIPTION) - tensordict.get(BODY_DESCRIPTION)
@@ -71,15 +76,17 @@ class EstimateProbe(TensorDictModuleBase):
 
 @dataclass
 class AdaptiveProbe:
-    """An adaptive policy and the history window its adapter was trained with."""
+    """An adaptive policy, the history window its adapter was trained with and the joint
+    columns it estimates (explicit adapters)."""
 
     policy: TensorDictModuleBase
     window: Callable[[], Transform]
     explicit: bool
+    columns: tuple[str, ...] = tuple(ADAPTABLE_COLUMNS)
 
     def fed(self) -> TensorDictModuleBase:
         """The policy followed by its :class:`EstimateProbe`."""
-        return TensorDictSequential(self.policy, EstimateProbe(self.explicit))
+        return TensorDictSequential(self.policy, EstimateProbe(self.explicit, self.columns))
 
     @property
     def keys(self) -> tuple:
@@ -119,14 +126,22 @@ def load_adaptive_probe(
         )
     window = int(adapter["adapter_config"]["window"])
     explicit = adapter["adapter_config"]["representation"] == "explicit"
-    probe = AdaptiveProbe(actor, lambda: HistoryWindow(window, **recorded), explicit)
+    columns = tuple(actor_columns(adapter["adapter_config"]))
+    probe = AdaptiveProbe(actor, lambda: HistoryWindow(window, **recorded), explicit, columns)
     return probe, states
 
 
-def estimate_metrics(steps: TensorDict, fail_step: torch.Tensor) -> TensorDict:
+def actor_columns(adapter_config: dict) -> tuple[str, ...]:
+    """The joint columns an adapter checkpoint's config estimates (older ones: the paper's)."""
+    return tuple(adapter_config.get("columns", ADAPTABLE_COLUMNS))
+
+
+def estimate_metrics(
+    steps: TensorDict, fail_step: torch.Tensor, columns=tuple(ADAPTABLE_COLUMNS)
+) -> TensorDict:
     """Per-trial sums [N] over the steps before the failure: ``est_steps`` (how many),
     ``est_mass_sq`` / ``est_mass_abs`` / ``est_mass_sum`` (kg^2, kg, kg) and, for an explicit
-    adapter, ``est_sq_<col>`` (each step's mean over joints)."""
+    adapter, ``est_sq_<col>`` for each of its ``columns`` (each step's mean over joints)."""
     n, t = steps.batch_size
     counted = (torch.arange(t).expand(n, t) < fail_step.unsqueeze(1)).float()
     mass = steps.get(MASS_KG)[..., 0] * counted
@@ -138,14 +153,15 @@ def estimate_metrics(steps: TensorDict, fail_step: torch.Tensor) -> TensorDict:
     }
     if JOINT_SQ in steps.keys(include_nested=True):
         sq = steps.get(JOINT_SQ) * counted.unsqueeze(-1)
-        for i, name in enumerate(COLUMNS):
+        for i, name in enumerate(columns):
             out[f"est_sq_{name}"] = sq[..., i].sum(1)
     return TensorDict(out, batch_size=[n])
 
 
 def summarize_estimates(per_trial: TensorDict) -> dict[str, Any]:
-    """Pooled over every counted step of every trial: ``estimate_rmse`` (all four joint columns,
-    description units) and ``estimate_rmse_<col>``, ``trunk_mass_rmse_kg``,
+    """Pooled over every counted step of every trial: ``estimate_rmse`` (the paper's four joint
+    columns together, description units; comparable between adapters whatever else they
+    estimate) and ``estimate_rmse_<col>`` per estimated column, ``trunk_mass_rmse_kg``,
     ``trunk_mass_abs_error_kg``, ``trunk_mass_bias_kg`` (estimated - true); empty when no step
     counted (every trial failed at once)."""
     steps = per_trial["est_steps"].sum().item()
@@ -160,16 +176,18 @@ def summarize_estimates(per_trial: TensorDict) -> dict[str, Any]:
         "trunk_mass_abs_error_kg": pooled("est_mass_abs"),
         "trunk_mass_bias_kg": pooled("est_mass_sum"),
     }
-    if per_trial.get(f"est_sq_{COLUMNS[0]}", None) is not None:
-        cols = {name: pooled(f"est_sq_{name}") for name in COLUMNS}
-        out["estimate_rmse"] = (sum(cols.values()) / len(cols)) ** 0.5
-        out.update({f"estimate_rmse_{name}": v**0.5 for name, v in cols.items()})
+    cols = {c: pooled(f"est_sq_{c}") for c in COLUMNS if f"est_sq_{c}" in per_trial}
+    paper = [cols[c] for c in ADAPTABLE_COLUMNS if c in cols]
+    if len(paper) == len(ADAPTABLE_COLUMNS):
+        out["estimate_rmse"] = (sum(paper) / len(paper)) ** 0.5
+    out.update({f"estimate_rmse_{name}": v**0.5 for name, v in cols.items()})
     return out
 
 
 __all__ = [
     "ADAPTIVE",
     "AdaptiveProbe",
+    "actor_columns",
     "EstimateProbe",
     "estimate_metrics",
     "load_adaptive_probe",

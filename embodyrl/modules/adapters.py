@@ -7,8 +7,9 @@ robot model, so joints are told apart without a fixed joint count) -> a per-join
 global head (mean over joints).
 
 Representations:
-* ``explicit``: per joint the adaptable description columns (``ADAPTABLE_COLUMNS``: nominal,
-  torque limit, range min, range max, in description units) and the body description;
+* ``explicit``: per joint the description columns ``columns`` (by default the paper's
+  ``ADAPTABLE_COLUMNS``: nominal, torque limit, range min, range max; ``kp`` and ``kd`` may be
+  added, ``ESTIMABLE_COLUMNS``), in description units, and the body description;
 * ``latent``: per joint the base policy's E_lat latent (``latent_dim``) and the body description.
 
 Targets are learnt normalised: the module holds per-(joint, channel) mean and std buffers
@@ -28,7 +29,7 @@ from torch import nn
 
 from embodyrl.checkpoint import load_checkpoint
 from embodyrl.config_utils import dataclass_from_dict
-from embodyrl.envs.description import ADAPTABLE_COLUMNS, joint_structure
+from embodyrl.envs.description import ADAPTABLE_COLUMNS, check_columns, joint_structure
 from embodyrl.keys import (
     EST_BODY_DESCRIPTION,
     EST_JOINT_LATENT,
@@ -59,6 +60,8 @@ class AdapterConfig:
     head_hidden: int = 64
     latent_dim: int = 32  # d_z of the base policy (latent representation only)
     structure_dim: int = 6
+    # explicit only: the joint-description columns estimated, in output order
+    columns: tuple[str, ...] = tuple(ADAPTABLE_COLUMNS)
 
     def __post_init__(self) -> None:
         if self.representation not in REPRESENTATIONS:
@@ -71,12 +74,13 @@ class AdapterConfig:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
                 raise ValueError(f"adapter {name} must be an integer >= 1, got {value!r}")
+        self.columns = check_columns(self.columns, "adapter.columns")
         if self.embed_dim % self.heads:
             raise ValueError(f"embed_dim {self.embed_dim} must be divisible by heads {self.heads}")
 
     @property
     def joint_out_dim(self) -> int:
-        return len(ADAPTABLE_COLUMNS) if self.representation == "explicit" else self.latent_dim
+        return len(self.columns) if self.representation == "explicit" else self.latent_dim
 
 
 def _transformer(dim: int, heads: int, layers: int) -> nn.TransformerEncoder:

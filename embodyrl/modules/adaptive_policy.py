@@ -2,7 +2,8 @@
 
 It never reads the true description: the adapter writes its estimates under
 ``keys.ESTIMATE`` (the ``EST_*`` keys of :mod:`embodyrl.keys`), the fixed structural descriptors and
-the non-adapted columns (velocity limit, PD gains) come from the canonical Go2 model, and the
+the columns the adapter does not estimate (velocity limit; the PD gains unless its ``columns``
+name them) come from the canonical Go2 model, and the
 frozen E_lat / D_act run on copies of the base policy's modules re-keyed to those estimates.
 The base policy's parameters are frozen (``requires_grad=False``); the adapter's stay as
 they were, so PPO (``ClipPPOLoss``) can fine-tune the adapter through the frozen policy.
@@ -24,7 +25,7 @@ from torchrl.data import Composite
 from torchrl.modules import ProbabilisticActor
 
 from embodyrl.envs.body import Embodiment
-from embodyrl.envs.description import ADAPTABLE_COLUMNS, describe
+from embodyrl.envs.description import ADAPTABLE_COLUMNS, column_indices, describe
 from embodyrl.io import file_sha256
 from embodyrl.keys import (
     ACTION,
@@ -56,12 +57,13 @@ def canonical_joint_description() -> torch.Tensor:
 
 
 class ExplicitDescription(nn.Module):
-    """Estimated adaptable columns ``[..., J, 4]`` -> full joint description ``[..., J, 13]``."""
+    """Estimated columns ``[..., J, len(columns)]`` -> full joint description ``[..., J, 13]``
+    (``canonical``'s values in every column not estimated)."""
 
-    def __init__(self, canonical: torch.Tensor) -> None:
+    def __init__(self, canonical: torch.Tensor, columns=tuple(ADAPTABLE_COLUMNS)) -> None:
         super().__init__()
         self.register_buffer("canonical", canonical.clone())
-        self.register_buffer("columns", torch.tensor(list(ADAPTABLE_COLUMNS.values())))
+        self.register_buffer("columns", torch.tensor(column_indices(columns)))
 
     def forward(self, params: torch.Tensor) -> torch.Tensor:
         base = self.canonical.expand(*params.shape[:-1], self.canonical.shape[-1])
@@ -128,7 +130,7 @@ def make_adaptive_policy(
             raise ValueError("an explicit adapter needs a policy with its description encoder")
         steps += [
             TensorDictModule(
-                ExplicitDescription(canonical_joint_description()),
+                ExplicitDescription(canonical_joint_description(), net.cfg.columns),
                 in_keys=[EST_JOINT_PARAMS],
                 out_keys=[EST_JOINT_DESCRIPTION],
             ),

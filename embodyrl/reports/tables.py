@@ -124,15 +124,19 @@ _ESTIMATES = (
 )
 
 
+_ALWAYS = ("trunk_mass_abs_error_kg", "trunk_mass_bias_kg", "estimate_rmse")
+
+
 def estimate_table(results: Results) -> list[str]:
     """Per condition: the adaptive policy's estimates against the truth over the steps before
-    failure (joint columns in description units; ``-`` for a latent adapter). Empty when no
-    condition has an adaptive row."""
+    failure (joint columns in description units, only those the adapter estimates; ``-`` for a
+    latent adapter). Empty when no condition has an adaptive row."""
     rows = {c: d[ADAPTIVE] for c, d in nested(results).items() if ADAPTIVE in d}
     if not rows:
         return []
-    head = ["condition", *(title for _, title, _ in _ESTIMATES)]
-    body = [[c, *(_num(s.get(key), fmt) for key, _, fmt in _ESTIMATES)] for c, s in rows.items()]
+    shown = [e for e in _ESTIMATES if any(e[0] in s for s in rows.values()) or e[0] in _ALWAYS]
+    head = ["condition", *(title for _, title, _ in shown)]
+    body = [[c, *(_num(s.get(key), fmt) for key, _, fmt in shown)] for c, s in rows.items()]
     return markdown_table(head, body)
 
 

@@ -160,6 +160,9 @@ def train_adapter(cfg: dict, run_dir: str | Path) -> dict:
         AdapterConfig, {"latent_dim": train.latent_dim, **cfg["adapter"]}, "adapter"
     )
     check_dataset(cfg, train, adapter_cfg)
+    if adapter_cfg.representation == "explicit":
+        for split in (train, val):
+            split.select_columns(adapter_cfg.columns)
     net = make_adapter(adapter_cfg).module
     optimizer = torch.optim.AdamW(net.parameters(), lr=t.lr, weight_decay=t.weight_decay)
     gen = torch.Generator().manual_seed(int(cfg["seed"]))

@@ -9,8 +9,10 @@ from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 
 from embodyrl.checkpoint import save_checkpoint
+from embodyrl.envs.description import KP_SCALE
 from embodyrl.io import file_sha256
 from embodyrl.modules.adapters import load_adapter
+from embodyrl.robots.go2 import constants as go2
 from embodyrl.training.adapter_sl import AdapterTrainConfig, train_adapter
 from tests.data.conftest import POLICY, ROOT
 
@@ -52,6 +54,20 @@ def test_smoke_run_logs_group_rmse_and_keeps_a_loadable_best_checkpoint(
     assert adapter.module.cfg.representation == representation
     assert state["base_policy"]["sha256"] == file_sha256(POLICY)
     assert state["step"] == result["step"]
+
+
+def test_the_gains_preset_learns_the_pd_gains_as_two_more_groups(tiny_dataset, tmp_path):
+    train_adapter(cfg(tiny_dataset, "+adapter_sl@_global_=gains"), tmp_path)
+    adapter, _ = load_adapter(tmp_path / "best.pt")
+    assert adapter.module.cfg.columns == (
+        "nominal", "torque_limit", "kp", "kd", "range_min", "range_max"
+    )  # fmt: skip
+    logged = rows(tmp_path)[-1]
+    for group in ("kp", "kd", "range_min", "trunk_mass"):
+        assert float(logged[f"val/rmse_{group}_norm"]) > 0
+    # the normalisers are the dataset's own gains: the Go2's Kp / KP_SCALE on average
+    kp = adapter.module.joint_mean[:, 2] * KP_SCALE
+    assert torch.all((kp > 0.5 * go2.KP) & (kp < 1.5 * go2.KP))
 
 
 def test_resume_continues_from_the_latest_checkpoint(tiny_dataset, tmp_path):

@@ -2,22 +2,36 @@
 time equal the online HistoryWindow, labels are the truth, errors name the problem."""
 
 import json
+import shutil
 
 import pytest
 import torch
 from tensordict import TensorDict
 
 from embodyrl.adaptation import FEATURE_NAMES, HistoryWindow
-from embodyrl.data.dataset import CARD, DatasetStorage, EmbodimentDataset, row_shapes, write_json
+from embodyrl.data.dataset import (
+    CARD,
+    STORED_COLUMNS,
+    DatasetStorage,
+    EmbodimentDataset,
+    row_shapes,
+    write_json,
+)
+from embodyrl.envs.description import ADAPTABLE_COLUMNS, ESTIMABLE_COLUMNS, KP_SCALE
 from embodyrl.io import file_sha256
 from embodyrl.keys import HISTORY, HISTORY_MASK
+from embodyrl.robots.go2 import constants as go2
 from embodyrl.tasks.factory import make_env
 from tests.data.conftest import POLICY
 
 
-def _storage(root, trajs, steps, latent_dim=3):
+def _storage(root, trajs, steps, latent_dim=3, columns=STORED_COLUMNS):
+    """Storage with a minimal card (``columns=None``: a card from before the gains)."""
     split = {"train": [k for k in range(trajs) if k != 1], "val": [1]}
-    write_json(root / CARD, {"steps_per_trajectory": steps, "split": split})
+    card = {"steps_per_trajectory": steps, "split": split}
+    if columns is not None:
+        card["joint_param_columns"] = list(columns)
+    write_json(root / CARD, card)
     return DatasetStorage(root, split, steps, 12, latent_dim)
 
 
@@ -81,12 +95,18 @@ def test_collected_card_and_truth_labels(tiny_dataset):
     # trajectory 0: front-left leg locked (scale 0): range min = max = nominal on its joints
     first = train.data[:24]
     assert torch.all(first["traj"] == 0) and torch.all(first["joint_limit_scale"][:, 0] == 0)
+    assert card["joint_param_columns"] == list(ESTIMABLE_COLUMNS)
+    col = {name: i for i, name in enumerate(card["joint_param_columns"])}
     params = first["joint_params"][:, :3]
-    torch.testing.assert_close(params[..., 2], params[..., 0])
-    torch.testing.assert_close(params[..., 3], params[..., 0])
+    torch.testing.assert_close(params[..., col["range_min"]], params[..., col["nominal"]])
+    torch.testing.assert_close(params[..., col["range_max"]], params[..., col["nominal"]])
     assert torch.all(first["trunk_mass_offset"] == -3.0)
     free = first["joint_params"][:, 3:]  # other legs intact: a real range
-    assert torch.all(free[..., 3] - free[..., 2] > 0.1)
+    assert torch.all(free[..., col["range_max"]] - free[..., col["range_min"]] > 0.1)
+    # the PD gains are stored in description units, drawn per joint around the Go2's own
+    kp = first["joint_params"][..., col["kp"]] * KP_SCALE
+    assert torch.all((kp > 0.5 * go2.KP - 1e-4) & (kp < 1.5 * go2.KP + 1e-4))
+    assert kp[0].std() > 0  # the joints draw their own values
     assert bool((first["step_count"] == 0).sum() >= 3)  # fell or truncated: episodes restart
 
 
@@ -102,3 +122,39 @@ def test_bad_paths_and_splits_are_named(tmp_path, tiny_dataset):
         storage.write([0, 2], _random_rows(2, 5))
     with pytest.raises(ValueError, match="holds 8 rows, the config needs 10"):
         DatasetStorage(tmp_path, {"train": [0, 2], "val": [1]}, 5, 12, 3)
+
+
+def test_select_columns_serves_the_named_columns_in_order(tmp_path):
+    storage = _storage(tmp_path, 3, 4)
+    rows = _random_rows(3, 4)
+    storage.write([0, 1, 2], rows)
+    train = EmbodimentDataset(tmp_path, "train")
+    train.select_columns(["kd", "nominal"])
+    got = train.windows(torch.arange(4), 1)["joint_params"]
+    stored = rows[0]["joint_params"]
+    order = list(ESTIMABLE_COLUMNS)
+    torch.testing.assert_close(got[..., 0], stored[..., order.index("kd")])
+    torch.testing.assert_close(got[..., 1], stored[..., order.index("nominal")])
+    with pytest.raises(ValueError, match=r"\['speed'\] unknown"):
+        train.select_columns(["speed"])
+
+
+def test_a_dataset_without_the_gains_refuses_to_serve_them(tmp_path):
+    storage = _storage(tmp_path, 3, 4, columns=None)  # an older dataset's card
+    storage.write([0, 1, 2], _random_rows(3, 4))
+    for split in ("train", "val"):  # ... whose rows hold the paper's four columns only
+        td = TensorDict.load_memmap(tmp_path / split).to_tensordict()
+        td.set("joint_params", td.get("joint_params")[..., :4].clone())
+        shutil.rmtree(tmp_path / split)
+        td.memmap(tmp_path / split)
+    train = EmbodimentDataset(tmp_path, "train")
+    assert train.stored_columns == tuple(ADAPTABLE_COLUMNS)
+    with pytest.raises(ValueError, match=r"not \['kp'\]: collect it again"):
+        train.select_columns(["nominal", "kp"])
+
+
+def test_a_card_that_misnames_the_stored_columns_is_refused(tmp_path):
+    rows = _random_rows(3, 4)  # six columns, the card names four
+    _storage(tmp_path, 3, 4, columns=ADAPTABLE_COLUMNS).write([0, 1, 2], rows)
+    with pytest.raises(ValueError, match="joint_params has 6 columns but its card names 4"):
+        EmbodimentDataset(tmp_path, "train")

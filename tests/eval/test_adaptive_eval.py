@@ -17,7 +17,7 @@ from embodyrl.adaptation import FEATURE_NAMES
 from embodyrl.checkpoint import save_checkpoint
 from embodyrl.config_utils import dataclass_from_dict
 from embodyrl.envs import Go2EnvConfig
-from embodyrl.envs.description import ADAPTABLE_COLUMNS, MASS_SCALE
+from embodyrl.envs.description import ADAPTABLE_COLUMNS, MASS_SCALE, column_indices
 from embodyrl.eval.conditions import evaluate_conditions
 from embodyrl.eval.estimates import (
     EstimateProbe,
@@ -77,6 +77,29 @@ def test_estimate_errors_are_measured_against_the_truth_before_the_failure():
     kg = [0.2 * MASS_SCALE] * 3 + [-0.4 * MASS_SCALE]  # 3 steps of trial 0, 1 of trial 1
     assert s["trunk_mass_abs_error_kg"] == pytest.approx(sum(map(abs, kg)) / 4, rel=1e-5)
     assert s["trunk_mass_bias_kg"] == pytest.approx(sum(kg) / 4, rel=1e-5)
+
+
+def test_a_gains_adapter_is_measured_on_its_own_columns():
+    n, t, j = 2, 3, 12
+    truth = torch.rand(n, t, j, 13)
+    columns = ("nominal", "torque_limit", "kp", "kd", "range_min", "range_max")
+    estimate = truth[..., column_indices(columns)].clone()
+    estimate[..., columns.index("kd")] += 0.2  # Kd off by 0.2 in every joint
+    body = torch.zeros(n, t, 1)
+    td = TensorDict(
+        {
+            JOINT_DESCRIPTION: truth,
+            BODY_DESCRIPTION: body,
+            EST_BODY_DESCRIPTION: body,
+            EST_JOINT_PARAMS: estimate,
+        },
+        batch_size=[n, t],
+    )
+    EstimateProbe(explicit=True, columns=columns)(td)
+    s = summarize_estimates(estimate_metrics(td, torch.tensor([3, 3]), columns))
+    assert s["estimate_rmse_kd"] == pytest.approx(0.2, rel=1e-5)
+    assert s["estimate_rmse_kp"] == pytest.approx(0.0, abs=1e-6)
+    assert s["estimate_rmse"] == pytest.approx(0.0, abs=1e-6)  # the paper's four: exact
 
 
 def test_a_mismatched_adapter_is_refused_by_name(tmp_path):

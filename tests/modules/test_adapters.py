@@ -103,3 +103,21 @@ def test_bad_checkpoints_and_inputs_are_named(tmp_path):
         AdapterConfig(representation="implicit")
     with pytest.raises(ValueError, match="divisible"):
         AdapterConfig(embed_dim=10, heads=4)
+
+
+def test_explicit_columns_set_the_output_width_survive_a_checkpoint_and_are_checked(tmp_path):
+    gains = ("nominal", "torque_limit", "kp", "kd", "range_min", "range_max")
+    adapter = make_adapter(AdapterConfig("explicit", columns=gains, **SMALL))
+    history, mask = _history()
+    assert adapter(history=history, history_mask=mask)[0].shape == (8, J, 6)
+    save_checkpoint(tmp_path / "a.pt", adapter_state(adapter))
+    assert load_adapter(tmp_path / "a.pt")[0].module.cfg.columns == gains
+    old = adapter_state(make_adapter(AdapterConfig(**SMALL)))  # a checkpoint from before
+    del old["adapter_config"]["columns"]
+    save_checkpoint(tmp_path / "old.pt", old)
+    cfg = load_adapter(tmp_path / "old.pt")[0].module.cfg
+    assert cfg.columns == ("nominal", "torque_limit", "range_min", "range_max")
+    with pytest.raises(ValueError, match=r"adapter.columns=\['kp', 'mass'\].*\['mass'\] unknown"):
+        AdapterConfig(columns=["kp", "mass"])
+    with pytest.raises(ValueError, match="need distinct names"):
+        AdapterConfig(columns=["kp", "kp"])

@@ -11,7 +11,12 @@ from torchrl.objectives import ClipPPOLoss
 
 from embodyrl.adaptation import HistoryWindow
 from embodyrl.checkpoint import save_checkpoint
-from embodyrl.envs.description import ADAPTABLE_COLUMNS
+from embodyrl.envs.description import (
+    ADAPTABLE_COLUMNS,
+    ESTIMABLE_COLUMNS,
+    JOINT_COLUMNS,
+    column_indices,
+)
 from embodyrl.io import file_sha256
 from embodyrl.keys import EST_BODY_DESCRIPTION, EST_JOINT_DESCRIPTION
 from embodyrl.modules import URMAConfig, make_urma_actor, make_urma_critic, split_actor
@@ -165,3 +170,31 @@ def test_a_nominal_body_ignores_the_mass_estimate_and_a_bad_source_is_refused():
     assert not torch.equal(nom_before[EST_BODY_DESCRIPTION], nom_after[EST_BODY_DESCRIPTION])
     with pytest.raises(ValueError, match="body='truth'; allowed"):
         make_adaptive_policy(policy, adapter, body="truth")
+
+
+@pytest.mark.parametrize("columns", [tuple(ADAPTABLE_COLUMNS), tuple(ESTIMABLE_COLUMNS)])
+def test_only_an_adapter_that_estimates_the_gains_can_match_an_oracle_on_drawn_gains(columns):
+    """One randomised body (its Kp/Kd drawn): an explicit adapter whose output is the truth in
+    its own columns acts as the Oracle only when its columns include the PD gains."""
+    torch.manual_seed(0)
+    policy = make_urma_actor(URMA)
+    cfg = AdapterConfig("explicit", latent_dim=URMA.latent_dim, columns=columns, **SMALL)
+    adapter = make_adapter(cfg)
+    net = adapter.module
+    for head in (net.joint_head, net.global_head):
+        torch.nn.init.zeros_(head[-1].weight)
+        torch.nn.init.zeros_(head[-1].bias)
+    td = _env(num_envs=1).rollout(3)[:, -1]
+    truth = td["embodiment", "joint_description"][0]
+    canonical = canonical_joint_description()
+    kp = JOINT_COLUMNS.index("kp")
+    assert not torch.allclose(truth[:, kp], canonical[:, kp])  # the gains were drawn
+    with torch.no_grad():
+        net.joint_mean.copy_(truth[:, column_indices(columns)])
+        net.body_mean.copy_(td["embodiment", "body_description"][0])
+    actor = make_adaptive_policy(policy, adapter)
+    with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
+        oracle, adaptive = policy(td.clone()), actor(td.clone())
+    same = torch.allclose(adaptive["loc"], oracle["loc"], rtol=0, atol=1e-6)
+    assert same == ("kp" in columns)
+    assert adaptive[EST_JOINT_DESCRIPTION].shape[-2:] == truth.shape
