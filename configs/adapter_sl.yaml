@@ -29,6 +29,8 @@ adapter:                    # embodyrl.modules.adapters.AdapterConfig (CPU-sized
   head_hidden: 64
   columns: [nominal, torque_limit, range_min, range_max]  # explicit: the paper's four; + kp, kd
                             # (adapter_sl=gains) for an evaluation whose bodies draw PD gains
+  latent_target: adaptable  # latent: E_lat of the true `columns` completed with the canonical
+                            # Go2 (the paper's target) | full: of the whole true description
 
 train:
   batch_size: 128

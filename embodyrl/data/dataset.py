@@ -18,7 +18,8 @@ fallen robots inside a trajectory), ``features`` [J, 8], the targets ``joint_par
 ``joint_latent`` [J, L] (the frozen E_lat of the true joint description), and the grid values
 ``joint_limit_scale`` [4], ``trunk_mass_offset`` [1].
 
-A reader serves the stored columns an adapter estimates (:meth:`EmbodimentDataset.select_columns`).
+A reader serves the stored columns an adapter estimates (:meth:`EmbodimentDataset.select_columns`)
+and may relabel the latent target from them (:meth:`EmbodimentDataset.relabel_latents`).
 
 A window ending at row ``e`` holds rows ``e - T + 1 .. e``; steps before the episode's reset
 (``d > step_count[e]`` steps back) are zeroed and masked, exactly as
@@ -28,7 +29,7 @@ A window ending at row ``e`` holds rows ``e - T + 1 .. e``; steps before the epi
 from __future__ import annotations
 
 import json
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 
 import torch
@@ -50,6 +51,8 @@ TARGET_KEYS = (JOINT_PARAMS, BODY_TARGET, LATENT_TARGET)
 GRID_KEYS = (JOINT_LIMIT_SCALE, TRUNK_MASS_OFFSET)
 #: The columns of ``joint_params`` this code stores (the card's ``joint_param_columns``).
 STORED_COLUMNS = tuple(ESTIMABLE_COLUMNS)
+#: (stored joint_params [B, J, P], their column names) -> per-joint latent target [B, J, L].
+LatentLabeller = Callable[[torch.Tensor, Sequence[str]], torch.Tensor]
 ROW_KEYS = (TRAJ, STEP, FEATURES, *TARGET_KEYS, *GRID_KEYS)
 
 
@@ -169,6 +172,12 @@ class EmbodimentDataset:
             )
         self.columns = self.stored_columns
         self._column_index: torch.Tensor | None = None
+        self._relabel: LatentLabeller | None = None
+
+    def relabel_latents(self, labeller: LatentLabeller | None) -> None:
+        """Serve ``joint_latent`` as ``labeller(joint_params, stored_columns)`` instead of the
+        stored latent (e.g. :class:`~embodyrl.data.targets.AdaptableLatent`); None: stored."""
+        self._relabel = labeller
 
     def select_columns(self, columns) -> None:
         """Serve ``joint_params`` as the stored ``columns`` only, in that order (an explicit
@@ -196,6 +205,9 @@ class EmbodimentDataset:
         feats = self.data[FEATURES][idx.reshape(-1)].reshape(*idx.shape, self.num_joints, -1)
         feats = feats * mask[..., None, None]
         out = self.data[ends].exclude(FEATURES, STEP).to_tensordict()
+        if self._relabel is not None:
+            with torch.no_grad():
+                out.set(LATENT_TARGET, self._relabel(out.get(JOINT_PARAMS), self.stored_columns))
         if self._column_index is not None:
             out.set(JOINT_PARAMS, out.get(JOINT_PARAMS).index_select(-1, self._column_index))
         out.set(HISTORY, feats.transpose(1, 2).contiguous())

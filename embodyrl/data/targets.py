@@ -4,22 +4,51 @@ Explicit representation: per joint ``joint_params`` [B, J, P] (the adapter's ``c
 default the paper's nominal, torque limit, range min, range max; description units; the
 dataset serves them in that order, ``select_columns``) and ``body_description``
 [B, 1] (trunk-mass offset / MASS_SCALE). Latent representation: ``joint_latent`` [B, J, L]
-(the frozen E_lat of the true description) and the same body description. The loss is the
-MSE of the adapter's normalised output against the normalised targets (joint and body terms
-weighted equally); errors are reported per target group as RMSE, normalised (what the loss
-sees, comparable to the paper's Table I) and in description units.
+(the frozen E_lat of the adaptable truth, :class:`AdaptableLatent`, by default; of the whole
+true description as stored with ``latent_target="full"``) and the same body description. The
+loss is the MSE of the adapter's normalised output against the normalised targets (joint and
+body terms weighted equally); errors are reported per target group as RMSE, normalised (what
+the loss sees, comparable to the paper's Table I) and in description units.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import torch
 from tensordict import TensorDictBase
+from torch import nn
 
 from embodyrl.data.dataset import BODY_TARGET, JOINT_PARAMS, LATENT_TARGET
+from embodyrl.envs.description import check_columns
 from embodyrl.keys import HISTORY, HISTORY_MASK
 from embodyrl.modules.adapters import Adapter, AdapterConfig
+from embodyrl.modules.adaptive_policy import ExplicitDescription, canonical_joint_description
 
 BODY_GROUP = "trunk_mass"
+
+
+class AdaptableLatent(nn.Module):
+    """The paper's latent target: the frozen E_lat of the true ``columns`` completed with the
+    canonical Go2's description (as an explicit adapter's estimate is completed), so the
+    latent carries what the adapter is meant to identify and not the PD-gain draws.
+
+    ``encoder``: E_lat's per-row network ([..., J, D] -> [..., J, L]); called with a dataset's
+    stored ``joint_params`` [B, J, P] and their column names.
+    """
+
+    def __init__(self, encoder: nn.Module, columns: Sequence[str]) -> None:
+        super().__init__()
+        self.columns = check_columns(columns)
+        self.encoder = encoder
+        self.complete = ExplicitDescription(canonical_joint_description(), self.columns)
+
+    def forward(self, params: torch.Tensor, stored: Sequence[str]) -> torch.Tensor:
+        missing = [c for c in self.columns if c not in stored]
+        if missing:
+            raise ValueError(f"the latent target needs columns {missing}; the dataset has {stored}")
+        picked = params[..., [list(stored).index(c) for c in self.columns]]
+        return self.encoder(self.complete(picked))
 
 
 def joint_target_key(representation: str) -> str:

@@ -64,6 +64,11 @@ class DatasetUnion:
         for part in self.parts:
             part.select_columns(columns)
 
+    def relabel_latents(self, labeller) -> None:
+        """:meth:`EmbodimentDataset.relabel_latents` on every part (each with its own columns)."""
+        for part in self.parts:
+            part.relabel_latents(labeller)
+
     def sample(self, batch: int, window: int, generator: torch.Generator | None = None):
         """``batch`` windows with end steps drawn uniformly over every part's rows."""
         pick = torch.randint(len(self), (batch,), generator=generator)

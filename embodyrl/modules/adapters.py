@@ -10,7 +10,9 @@ Representations:
 * ``explicit``: per joint the description columns ``columns`` (by default the paper's
   ``ADAPTABLE_COLUMNS``: nominal, torque limit, range min, range max; ``kp`` and ``kd`` may be
   added, ``ESTIMABLE_COLUMNS``), in description units, and the body description;
-* ``latent``: per joint the base policy's E_lat latent (``latent_dim``) and the body description.
+* ``latent``: per joint the base policy's E_lat latent (``latent_dim``) and the body description;
+  by default (``latent_target="adaptable"``, the paper's) the latent of the true ``columns``
+  completed with the canonical Go2's values, with ``"full"`` that of the whole true description.
 
 Targets are learnt normalised: the module holds per-(joint, channel) mean and std buffers
 (set from the training set by :meth:`Adapter.set_target_stats`) and returns estimates in the
@@ -40,6 +42,10 @@ from embodyrl.keys import (
 from embodyrl.modules.layers import mlp
 
 REPRESENTATIONS = ("explicit", "latent")
+#: What a latent adapter's target is the frozen E_lat of: the truth in its ``columns`` with the
+#: canonical Go2's values elsewhere (the paper: "the latent embedding of ground-truth explicit
+#: adaptable parameters"), or the whole true description (PD gains included).
+LATENT_TARGETS = ("adaptable", "full")
 ENCODERS = ("lstm", "gru", "mlp", "transformer")
 STD_FLOOR = 1e-3  # a target channel that barely varies is not blown up by its tiny std
 
@@ -60,8 +66,10 @@ class AdapterConfig:
     head_hidden: int = 64
     latent_dim: int = 32  # d_z of the base policy (latent representation only)
     structure_dim: int = 6
-    # explicit only: the joint-description columns estimated, in output order
+    # the true joint-description columns the estimate carries: explicit, its outputs in this
+    # order; latent with latent_target="adaptable", the columns its target latent encodes
     columns: tuple[str, ...] = tuple(ADAPTABLE_COLUMNS)
+    latent_target: str = "adaptable"  # latent only: LATENT_TARGETS
 
     def __post_init__(self) -> None:
         if self.representation not in REPRESENTATIONS:
@@ -75,6 +83,10 @@ class AdapterConfig:
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
                 raise ValueError(f"adapter {name} must be an integer >= 1, got {value!r}")
         self.columns = check_columns(self.columns, "adapter.columns")
+        if self.latent_target not in LATENT_TARGETS:
+            raise ValueError(
+                f"latent_target {self.latent_target!r} is not one of {list(LATENT_TARGETS)}"
+            )
         if self.embed_dim % self.heads:
             raise ValueError(f"embed_dim {self.embed_dim} must be divisible by heads {self.heads}")
 
@@ -206,13 +218,21 @@ def adapter_state(adapter: TensorDictModule | Adapter) -> dict:
     return {"adapter_config": dataclasses.asdict(net.cfg), "adapter": net.state_dict()}
 
 
+def saved_config(state: dict) -> AdapterConfig:
+    """The :class:`AdapterConfig` of an adapter checkpoint dict. Latent adapters saved before
+    ``latent_target`` existed learnt the whole true description's latent (``"full"``)."""
+    return dataclass_from_dict(
+        AdapterConfig, {"latent_target": "full", **state["adapter_config"]}, "adapter_config"
+    )
+
+
 def load_adapter(checkpoint: str | Path) -> tuple[TensorDictModule, dict]:
     """(the checkpoint's adapter in eval mode, the checkpoint dict)."""
     state = load_checkpoint(checkpoint)
     missing = [k for k in ("adapter", "adapter_config") if k not in state]
     if missing:
         raise ValueError(f"{checkpoint} is not an adapter checkpoint (no {missing} entries)")
-    cfg = dataclass_from_dict(AdapterConfig, state["adapter_config"], "adapter_config")
+    cfg = saved_config(state)
     adapter = make_adapter(cfg, structure=state["adapter"]["structure"])
     adapter.module.load_state_dict(state["adapter"])
     return adapter.eval(), state

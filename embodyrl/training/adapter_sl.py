@@ -27,7 +27,7 @@ from embodyrl.checkpoint import load_checkpoint, save_checkpoint
 from embodyrl.config_utils import dataclass_from_dict, to_plain
 from embodyrl.data import dataset_paths, open_dataset
 from embodyrl.data.dataset import BODY_TARGET
-from embodyrl.data.targets import GroupErrors, joint_target_key, normalised_loss
+from embodyrl.data.targets import AdaptableLatent, GroupErrors, joint_target_key, normalised_loss
 from embodyrl.data.union import Dataset
 from embodyrl.io import file_sha256
 from embodyrl.logging import RunLogger
@@ -37,7 +37,10 @@ from embodyrl.modules.adapters import (
     adapter_state,
     load_adapter,
     make_adapter,
+    saved_config,
 )
+from embodyrl.modules.loading import load_policy
+from embodyrl.modules.urma import split_actor
 from embodyrl.provenance import git_commit
 
 __all__ = ["BEST", "LATEST", "AdapterTrainConfig", "check_dataset", "train_adapter"]
@@ -97,6 +100,21 @@ def check_dataset(cfg: dict, train: Dataset, adapter_cfg: AdapterConfig) -> None
             )
 
 
+def adaptable_latent(cfg: dict, train: Dataset, adapter_cfg: AdapterConfig) -> AdaptableLatent:
+    """The latent labeller of the dataset's own base policy (``base_policy``, else the path
+    in the dataset card, whose sha256 must match the card's)."""
+    recorded = train.card["base_policy"]
+    path = cfg.get("base_policy") or recorded["path"]
+    if not Path(path).is_file() or file_sha256(path) != recorded["sha256"]:
+        raise ValueError(
+            f"a latent adapter with latent_target='adaptable' needs the dataset's base policy "
+            f"(sha256 {recorded['sha256'][:12]}) to compute its targets; {path} is not it: "
+            "pass base_policy=<that checkpoint>"
+        )
+    encoder, _ = split_actor(load_policy(path)[0])
+    return AdaptableLatent(encoder.module.net.eval().requires_grad_(False), adapter_cfg.columns)
+
+
 def set_normalisers(net: Adapter, train: Dataset, windows: int, gen: torch.Generator):
     """The adapter's target normalisers from ``windows`` random training rows."""
     batch = train.sample(windows, 1, gen)
@@ -154,15 +172,17 @@ def train_adapter(cfg: dict, run_dir: str | Path) -> dict:
     t = dataclass_from_dict(AdapterTrainConfig, cfg["train"], "train")
     train, val = open_dataset(cfg["dataset"], "train"), open_dataset(cfg["dataset"], "val")
     initial = _initial_weights(cfg, train) if resume is None else None
-    if initial is not None:  # the architecture is the checkpoint's
-        cfg["adapter"] = dict(initial["adapter_config"])
+    if initial is not None:  # the architecture (and targets) are the checkpoint's
+        cfg["adapter"] = to_plain(dataclasses.asdict(saved_config(initial)))
     adapter_cfg = dataclass_from_dict(
         AdapterConfig, {"latent_dim": train.latent_dim, **cfg["adapter"]}, "adapter"
     )
     check_dataset(cfg, train, adapter_cfg)
-    if adapter_cfg.representation == "explicit":
-        for split in (train, val):
+    for split in (train, val):
+        if adapter_cfg.representation == "explicit":
             split.select_columns(adapter_cfg.columns)
+        elif adapter_cfg.latent_target == "adaptable":
+            split.relabel_latents(adaptable_latent(cfg, train, adapter_cfg))
     net = make_adapter(adapter_cfg).module
     optimizer = torch.optim.AdamW(net.parameters(), lr=t.lr, weight_decay=t.weight_decay)
     gen = torch.Generator().manual_seed(int(cfg["seed"]))
