@@ -26,7 +26,7 @@ from embodyrl.data.union import dataset_paths, summed_counts
 from embodyrl.eval.descriptions import ADAPTIVE
 from embodyrl.eval.plots import plot_learning_curves, read_metrics_csv
 from embodyrl.io import atomic_write, file_sha256
-from embodyrl.modules.adapters import load_adapter
+from embodyrl.modules.adapters import AdapterConfig, load_adapter, saved_config
 from embodyrl.provenance import git_commit
 from embodyrl.reports.model_card import evaluation_lines
 from embodyrl.reports.tables import markdown_table, nested
@@ -120,6 +120,16 @@ def export_adapter(run_dir: str | Path, out_dir: str | Path, notes: str = "") ->
         atomic_write(out / DATASET_CARD, json.dumps(parts, indent=2, sort_keys=True) + "\n")
     atomic_write(out / TRAINING, json.dumps(training, indent=2))
     return render_adapter_card(out)
+
+
+def target_line(cfg: AdapterConfig) -> str:
+    """What the adapter was trained to output, in words."""
+    columns = ", ".join(cfg.columns)
+    if cfg.representation == "explicit":
+        return f"the true joint columns {columns} and the trunk-mass description"
+    if cfg.latent_target == "full":
+        return "the frozen E_lat's latent of the whole true description (PD gains included)"
+    return f"the frozen E_lat's latent of the true {columns}, canonical Go2 elsewhere"
 
 
 def _groups(metrics: Mapping[str, Any]) -> list[str]:
@@ -247,6 +257,7 @@ def render_adapter_card(out_dir: str | Path, base_policy: str | Path = BASE_POLI
         "",
         f"- representation: **{a['representation']}**, temporal encoder: **{a['encoder']}**, "
         f"window T = {a['window']} steps",
+        f"- targets: {target_line(saved_config(state))}",
         f"- parameters: {params:,} (`{ADAPTER}`, {(out / ADAPTER).stat().st_size / 2**10:.0f} "
         "KiB; load with `embodyrl.modules.adapters.load_adapter`)",
         "- sizes (`AdapterConfig`): " + ", ".join(f"{k}={v}" for k, v in a.items()),

@@ -12,7 +12,13 @@ from omegaconf import OmegaConf
 
 from embodyrl.checkpoint import load_checkpoint
 from embodyrl.data import Collection
-from embodyrl.reports.adapter_card import BASE_POLICY, export_adapter, render_adapter_card
+from embodyrl.modules.adapters import AdapterConfig
+from embodyrl.reports.adapter_card import (
+    BASE_POLICY,
+    export_adapter,
+    render_adapter_card,
+    target_line,
+)
 from embodyrl.training.adapter_sl import train_adapter
 from tests.data.conftest import ROOT, tiny_config
 from tests.data.test_adapter_sl_training import _one_thread  # noqa: F401 (autouse: one thread)
@@ -50,6 +56,8 @@ def test_export_writes_every_file_and_the_card_shows_best_pt(run, tmp_path):
         )
         assert f"| {group} | {norm:.4e} | {units:.4e} |" in text
     assert f"| all | {best['metrics']['val/rmse_all_norm']:.4e} | - |" in text
+    targets = "the true joint columns nominal, torque_limit, range_min, range_max and the trunk"
+    assert f"- targets: {targets}" in text
     training = json.loads((out / "training.json").read_text())
     assert training["steps"] == 30 and training["stopped"] == "max_steps"
     assert f"committed `{BASE_POLICY}` matches" in text  # the dataset's base policy
@@ -101,3 +109,10 @@ def test_eval_json_with_an_adaptive_row_adds_the_closed_loop_table(run, tmp_path
     text = render_adapter_card(tmp_path).read_text()
     assert "## Closed-loop evaluation" in text and "is this card's `adapter.pt`" in text
     assert "| fr_leg_0.3 |" in text and "1.25" in text  # comparison and estimate tables
+
+
+def test_the_target_line_names_what_each_kind_of_adapter_learnt():
+    gains = AdapterConfig("explicit", columns=("nominal", "kp", "kd"))
+    assert target_line(gains).startswith("the true joint columns nominal, kp, kd")
+    assert "whole true description" in target_line(AdapterConfig("latent", latent_target="full"))
+    assert "canonical Go2 elsewhere" in target_line(AdapterConfig("latent"))
