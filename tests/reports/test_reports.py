@@ -168,5 +168,10 @@ def test_an_adaptive_row_adds_its_columns_and_its_estimate_table():
     assert estimate_table(RESULTS) == []
     table = estimate_table(results)
     assert table[0].startswith("| condition | trunk mass abs. error (kg) | trunk mass bias (kg) |")
-    assert table[2] == "| fr_leg_0.3 | 0.50 | -0.25 | 0.0200 | - | - | - | 0.0400 |"
-    assert table[3] == "| payload_5kg | 1.00 | +0.50 | - | - | - | - | - |"
+    # only the joint columns some adapter estimated get a column (range max here)
+    assert table[0].endswith("| joint RMSE (all) | range max |")
+    assert table[2] == "| fr_leg_0.3 | 0.50 | -0.25 | 0.0200 | 0.0400 |"
+    assert table[3] == "| payload_5kg | 1.00 | +0.50 | - | - |"
+    gains = {**explicit, "estimate_rmse_kp": 0.1}
+    with_gains = estimate_table({"fr_leg_0.3": {"adaptive": gains}})
+    assert with_gains[0].endswith("| joint RMSE (all) | kp | range max |")
