@@ -211,11 +211,17 @@ def make_adapter(cfg: AdapterConfig | None = None, structure: torch.Tensor | Non
     )
 
 
+def config_dict(cfg: AdapterConfig) -> dict:
+    """``cfg`` as plain values, tuples as lists (as in a YAML config or JSON)."""
+    return {k: list(v) if isinstance(v, tuple) else v for k, v in dataclasses.asdict(cfg).items()}
+
+
 def adapter_state(adapter: TensorDictModule | Adapter) -> dict:
     """What an adapter checkpoint must hold to rebuild it: config and weights (plain values
-    and tensors only, so ``torch.load(weights_only=True)`` reads it)."""
+    and tensors only, so ``torch.load(weights_only=True)`` reads it; tuples as lists, as in
+    JSON)."""
     net = adapter if isinstance(adapter, Adapter) else adapter.module
-    return {"adapter_config": dataclasses.asdict(net.cfg), "adapter": net.state_dict()}
+    return {"adapter_config": config_dict(net.cfg), "adapter": net.state_dict()}
 
 
 def saved_config(state: dict) -> AdapterConfig:

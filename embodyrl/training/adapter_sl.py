@@ -24,7 +24,7 @@ from torchrl.checkpoint import GlobalRNGState
 from tqdm import tqdm
 
 from embodyrl.checkpoint import load_checkpoint, save_checkpoint
-from embodyrl.config_utils import dataclass_from_dict, to_plain
+from embodyrl.config_utils import dataclass_from_dict
 from embodyrl.data import dataset_paths, open_dataset
 from embodyrl.data.dataset import BODY_TARGET
 from embodyrl.data.targets import AdaptableLatent, GroupErrors, joint_target_key, normalised_loss
@@ -35,6 +35,7 @@ from embodyrl.modules.adapters import (
     Adapter,
     AdapterConfig,
     adapter_state,
+    config_dict,
     load_adapter,
     make_adapter,
     saved_config,
@@ -173,7 +174,7 @@ def train_adapter(cfg: dict, run_dir: str | Path) -> dict:
     train, val = open_dataset(cfg["dataset"], "train"), open_dataset(cfg["dataset"], "val")
     initial = _initial_weights(cfg, train) if resume is None else None
     if initial is not None:  # the architecture (and targets) are the checkpoint's
-        cfg["adapter"] = to_plain(dataclasses.asdict(saved_config(initial)))
+        cfg["adapter"] = config_dict(saved_config(initial))
     adapter_cfg = dataclass_from_dict(
         AdapterConfig, {"latent_dim": train.latent_dim, **cfg["adapter"]}, "adapter"
     )
@@ -207,7 +208,7 @@ def train_adapter(cfg: dict, run_dir: str | Path) -> dict:
         progress.update({k: resume[k] for k in ("step", "best", "bad_evals")})
         progress["wall_clock_s"] = float(resume.get("wall_clock_s", 0.0))
         progress["best_metrics"] = resume.get("best_metrics", {})
-    cfg["adapter"] = to_plain(dataclasses.asdict(adapter_cfg))
+    cfg["adapter"] = config_dict(adapter_cfg)
     cfg["train"] = dataclasses.asdict(t)
     commits = sorted(set((resume or {}).get("commits", [])) | {git_commit()})
     provenance = {
