@@ -143,7 +143,8 @@ class EmbodimentDataset:
     """One split of a collected dataset, read-only: windows of any length T at sample time.
 
     Only finished trajectories are used (a dataset whose collection was stopped early is
-    still usable). ``latent_dim``, ``num_joints`` and ``card`` describe what it holds.
+    still usable). ``latent_dim``, ``num_joints``, ``card`` and ``stored_columns`` (the
+    ``joint_params`` columns on disk) describe what it holds; ``columns`` are those served.
     """
 
     def __init__(self, root: str | Path, split: str = "train") -> None:
