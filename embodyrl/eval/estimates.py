@@ -40,6 +40,7 @@ from embodyrl.keys import (
     EST_JOINT_PARAMS,
     JOINT_DESCRIPTION,
 )
+from embodyrl.modules.adapters import saved_config
 from embodyrl.modules.adaptive_policy import load_adaptive_policy
 
 ERRORS = "eval_estimate"
@@ -126,14 +127,9 @@ def load_adaptive_probe(
         )
     window = int(adapter["adapter_config"]["window"])
     explicit = adapter["adapter_config"]["representation"] == "explicit"
-    columns = tuple(actor_columns(adapter["adapter_config"]))
+    columns = saved_config(adapter).columns
     probe = AdaptiveProbe(actor, lambda: HistoryWindow(window, **recorded), explicit, columns)
     return probe, states
-
-
-def actor_columns(adapter_config: dict) -> tuple[str, ...]:
-    """The joint columns an adapter checkpoint's config estimates (older ones: the paper's)."""
-    return tuple(adapter_config.get("columns", ADAPTABLE_COLUMNS))
 
 
 def estimate_metrics(
@@ -187,7 +183,6 @@ def summarize_estimates(per_trial: TensorDict) -> dict[str, Any]:
 __all__ = [
     "ADAPTIVE",
     "AdaptiveProbe",
-    "actor_columns",
     "EstimateProbe",
     "estimate_metrics",
     "load_adaptive_probe",
