@@ -49,6 +49,9 @@ class TermSampler:
         value = low + (high - low) * torch.rand(k, width, generator=generator)
         if isinstance(term, JointLimitTerm):
             constrained = torch.rand(k, width, generator=generator) < term.prob
+            if term.lock_prob > 0.0:  # drawn only when asked: older streams stay as they were
+                locked = torch.rand(k, width, generator=generator) < term.lock_prob
+                value = torch.where(locked, torch.zeros_like(value), value)
             value = torch.where(constrained, value, torch.full_like(value, term.nominal))
         return value
 

@@ -52,11 +52,14 @@ class Term:
 @dataclass
 class JointLimitTerm(Term):
     """Per-leg joint-limit scale f: each leg is constrained with probability ``prob``, then
-    f ~ U[range]; unconstrained legs keep f = 1 (the intact joint)."""
+    locked (f = 0) with probability ``lock_prob`` or else f ~ U[range]; unconstrained legs
+    keep f = 1 (the intact joint). ``lock_prob`` > 0 gives locked legs bodies of their own:
+    under U[0, 0.5] alone a fully locked leg is a measure-zero body."""
 
     range: tuple[float, float] = (0.0, 0.5)
     nominal: float = 1.0
     prob: float = 0.25
+    lock_prob: float = 0.0
 
 
 @dataclass
@@ -240,6 +243,7 @@ def validate_term(name: str, term: Term) -> Term:
         fixed_tensor(name, term.fixed)
     if isinstance(term, JointLimitTerm):
         check_number(f"term {name!r}: prob", term.prob, 0.0, 1.0)
+        check_number(f"term {name!r}: lock_prob", term.lock_prob, 0.0, 1.0)
     if isinstance(term, PushTerm):
         check_number(f"term {name!r}: interval_s", term.interval_s, 0.0, low_open=True)
     return term

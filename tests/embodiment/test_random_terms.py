@@ -65,6 +65,23 @@ def test_joint_limit_scale_constrains_each_leg_with_its_probability():
     assert constrained.float().mean(0) == pytest.approx(torch.full((4,), 0.3), abs=0.02)
 
 
+def test_lock_prob_locks_that_share_of_the_constrained_legs_and_leaves_other_streams_alone():
+    terms = make_terms({"joint_limit_scale": {"prob": 0.4, "lock_prob": 0.5}})
+    values = draw(terms)["joint_limit_scale"]
+    constrained = values < 1.0
+    locked = values == 0.0
+    assert constrained.float().mean(0) == pytest.approx(torch.full((4,), 0.4), abs=0.02)
+    assert locked.float().mean(0) == pytest.approx(torch.full((4,), 0.2), abs=0.02)
+    partial = values[constrained & ~locked]  # the rest still spans the range
+    assert partial.min() < 0.01 and partial.max() > 0.49
+    # lock_prob = 0 draws no extra numbers: every other term's stream is unchanged
+    plain, zero = draw(make_terms({"joint_limit_scale": {"prob": 0.4}})), draw(
+        make_terms({"joint_limit_scale": {"prob": 0.4, "lock_prob": 0.0}})
+    )
+    assert all(torch.equal(plain[k], zero[k]) for k in plain)
+    assert (plain["joint_limit_scale"] == 0.0).sum() == 0
+
+
 def test_curriculum_level_interpolates_from_nominal_to_full_range():
     terms = make_terms({"joint_limit_scale": {"prob": 1.0}})
     at0 = draw(terms, level=0.0, n=500)
@@ -120,6 +137,7 @@ BAD_CONFIGS = [
     ({"terms": {"joint_limit_scale": {"FR": 1.3}}}, "joint_limit_scale.*outside"),
     ({"terms": {"joint_limit_scale": {"XX": 0.3}}}, "joint_limit_scale.*unknown leg 'XX'"),
     ({"terms": {"joint_limit_scale": {"prob": 1.2}}}, "joint_limit_scale.*prob=1.2 is outside"),
+    ({"terms": {"joint_limit_scale": {"lock_prob": -0.1}}}, "lock_prob=-0.1 is outside"),
     (
         {"terms": {"trunk_mass_offset": {"range": (-7.0, 7.0)}}},
         "trunk_mass_offset.*'trunk_mass'.*allowed range \\[1.0, 50.0\\]",
