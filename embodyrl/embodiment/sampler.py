@@ -10,7 +10,14 @@ from collections.abc import Iterable, Mapping
 import torch
 
 from embodyrl.embodiment.curriculum import interpolate
-from embodyrl.embodiment.terms import TERM_NAMES, TERM_WIDTH, JointLimitTerm, Term, fixed_tensor
+from embodyrl.embodiment.terms import (
+    TERM_NAMES,
+    TERM_WIDTH,
+    JointLimitTerm,
+    Term,
+    fixed_tensor,
+    leg_probabilities,
+)
 
 
 class TermSampler:
@@ -49,8 +56,9 @@ class TermSampler:
         value = low + (high - low) * torch.rand(k, width, generator=generator)
         if isinstance(term, JointLimitTerm):
             constrained = torch.rand(k, width, generator=generator) < term.prob
-            if term.lock_prob > 0.0:  # drawn only when asked: older streams stay as they were
-                locked = torch.rand(k, width, generator=generator) < term.lock_prob
+            lock = leg_probabilities(f"term {name!r}: lock_prob", term.lock_prob)
+            if lock.any():  # drawn only when asked: older streams stay as they were
+                locked = torch.rand(k, width, generator=generator) < lock
                 value = torch.where(locked, torch.zeros_like(value), value)
             value = torch.where(constrained, value, torch.full_like(value, term.nominal))
         return value

@@ -52,14 +52,15 @@ class Term:
 @dataclass
 class JointLimitTerm(Term):
     """Per-leg joint-limit scale f: each leg is constrained with probability ``prob``, then
-    locked (f = 0) with probability ``lock_prob`` or else f ~ U[range]; unconstrained legs
-    keep f = 1 (the intact joint). ``lock_prob`` > 0 gives locked legs bodies of their own:
-    under U[0, 0.5] alone a fully locked leg is a measure-zero body."""
+    locked (f = 0) with probability ``lock_prob`` (one number, or ``{leg: p}`` with missing
+    legs 0) or else f ~ U[range]; unconstrained legs keep f = 1 (the intact joint).
+    ``lock_prob`` > 0 gives locked legs bodies of their own: under U[0, 0.5] alone a fully
+    locked leg is a measure-zero body."""
 
     range: tuple[float, float] = (0.0, 0.5)
     nominal: float = 1.0
     prob: float = 0.25
-    lock_prob: float = 0.0
+    lock_prob: float | Mapping[str, float] = 0.0
 
 
 @dataclass
@@ -185,6 +186,21 @@ def check_value(name: str, what: str, value: torch.Tensor | float) -> None:
             raise ValueError(f"{where} {shown} is not allowed: {err}") from None
 
 
+def leg_probabilities(where: str, value: float | Mapping[str, float]) -> torch.Tensor:
+    """A probability per leg [4] from one number or a ``{leg: p}`` dict (missing legs 0);
+    ``where`` names the setting in the error."""
+    if isinstance(value, Mapping):
+        for leg in value:
+            if leg not in LEG_NAMES:
+                raise ValueError(f"{where}: unknown leg {leg!r}; legs: {list(LEG_NAMES)}")
+        probs = [value.get(leg, 0.0) for leg in LEG_NAMES]
+    else:
+        probs = [value] * len(LEG_NAMES)
+    for leg, p in zip(LEG_NAMES, probs, strict=True):
+        check_number(f"{where} ({leg})", p, 0.0, 1.0)
+    return torch.tensor([float(p) for p in probs])
+
+
 def fixed_tensor(name: str, value: Any) -> torch.Tensor:
     """A fixed value of term ``name`` as float32 [M, width] (M = 1 or one row per env).
 
@@ -243,7 +259,7 @@ def validate_term(name: str, term: Term) -> Term:
         fixed_tensor(name, term.fixed)
     if isinstance(term, JointLimitTerm):
         check_number(f"term {name!r}: prob", term.prob, 0.0, 1.0)
-        check_number(f"term {name!r}: lock_prob", term.lock_prob, 0.0, 1.0)
+        leg_probabilities(f"term {name!r}: lock_prob", term.lock_prob)
     if isinstance(term, PushTerm):
         check_number(f"term {name!r}: interval_s", term.interval_s, 0.0, low_open=True)
     return term

@@ -82,6 +82,13 @@ def test_lock_prob_locks_that_share_of_the_constrained_legs_and_leaves_other_str
     assert (plain["joint_limit_scale"] == 0.0).sum() == 0
 
 
+def test_lock_prob_per_leg_locks_only_the_named_legs():
+    terms = make_terms({"joint_limit_scale": {"prob": 0.4, "lock_prob": {"RL": 0.5, "RR": 1.0}}})
+    locked = (draw(terms)["joint_limit_scale"] == 0.0).float().mean(0)
+    assert locked[:2].eq(0.0).all()  # FL, FR: never locked
+    assert locked[2:] == pytest.approx(torch.tensor([0.2, 0.4]), abs=0.02)
+
+
 def test_curriculum_level_interpolates_from_nominal_to_full_range():
     terms = make_terms({"joint_limit_scale": {"prob": 1.0}})
     at0 = draw(terms, level=0.0, n=500)
@@ -137,7 +144,9 @@ BAD_CONFIGS = [
     ({"terms": {"joint_limit_scale": {"FR": 1.3}}}, "joint_limit_scale.*outside"),
     ({"terms": {"joint_limit_scale": {"XX": 0.3}}}, "joint_limit_scale.*unknown leg 'XX'"),
     ({"terms": {"joint_limit_scale": {"prob": 1.2}}}, "joint_limit_scale.*prob=1.2 is outside"),
-    ({"terms": {"joint_limit_scale": {"lock_prob": -0.1}}}, "lock_prob=-0.1 is outside"),
+    ({"terms": {"joint_limit_scale": {"lock_prob": -0.1}}}, "lock_prob \\(FL\\)=-0.1 is outside"),
+    ({"terms": {"joint_limit_scale": {"lock_prob": {"RR": 1.5}}}}, "lock_prob \\(RR\\)=1.5"),
+    ({"terms": {"joint_limit_scale": {"lock_prob": {"XX": 0.5}}}}, "lock_prob: unknown leg 'XX'"),
     (
         {"terms": {"trunk_mass_offset": {"range": (-7.0, 7.0)}}},
         "trunk_mass_offset.*'trunk_mass'.*allowed range \\[1.0, 50.0\\]",
