@@ -75,8 +75,9 @@ def test_lock_prob_locks_that_share_of_the_constrained_legs_and_leaves_other_str
     partial = values[constrained & ~locked]  # the rest still spans the range
     assert partial.min() < 0.01 and partial.max() > 0.49
     # lock_prob = 0 draws no extra numbers: every other term's stream is unchanged
-    plain, zero = draw(make_terms({"joint_limit_scale": {"prob": 0.4}})), draw(
-        make_terms({"joint_limit_scale": {"prob": 0.4, "lock_prob": 0.0}})
+    plain, zero = (
+        draw(make_terms({"joint_limit_scale": {"prob": 0.4}})),
+        draw(make_terms({"joint_limit_scale": {"prob": 0.4, "lock_prob": 0.0}})),
     )
     assert all(torch.equal(plain[k], zero[k]) for k in plain)
     assert (plain["joint_limit_scale"] == 0.0).sum() == 0
