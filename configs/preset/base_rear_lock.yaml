@@ -13,7 +13,7 @@ defaults:
   - base_trim
   - _self_
 run_name: ppo_urma_base_rear_lock
-total_frames: 9_830_400       # 400 iterations of 1024 x 24 frames: the decay's length (as run 6)
+total_frames: 7_372_800       # 300 iterations of 1024 x 24 frames: the decay's length (what fitted the session)
 randomization:
   terms:
     joint_limit_scale: {lock_prob: {RL: 0.5, RR: 0.5}}
