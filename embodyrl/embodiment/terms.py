@@ -186,13 +186,18 @@ def check_value(name: str, what: str, value: torch.Tensor | float) -> None:
             raise ValueError(f"{where} {shown} is not allowed: {err}") from None
 
 
+def check_legs(where: str, per_leg: Mapping[str, Any]) -> None:
+    """Fail, naming ``where`` and the known legs, when a ``{leg: value}`` key is no leg."""
+    for leg in per_leg:
+        if leg not in LEG_NAMES:
+            raise ValueError(f"{where}: unknown leg {leg!r}; legs: {list(LEG_NAMES)}")
+
+
 def leg_probabilities(where: str, value: float | Mapping[str, float]) -> torch.Tensor:
     """A probability per leg [4] from one number or a ``{leg: p}`` dict (missing legs 0);
     ``where`` names the setting in the error."""
     if isinstance(value, Mapping):
-        for leg in value:
-            if leg not in LEG_NAMES:
-                raise ValueError(f"{where}: unknown leg {leg!r}; legs: {list(LEG_NAMES)}")
+        check_legs(where, value)
         probs = [value.get(leg, 0.0) for leg in LEG_NAMES]
     else:
         probs = [value] * len(LEG_NAMES)
@@ -213,9 +218,7 @@ def fixed_tensor(name: str, value: Any) -> torch.Tensor:
     if isinstance(value, Mapping):
         if name != "joint_limit_scale":
             raise ValueError(f"term {name!r}: a {{leg: value}} dict only fits joint_limit_scale")
-        for leg in value:
-            if leg not in LEG_NAMES:
-                raise ValueError(f"term {name!r}: unknown leg {leg!r}; legs: {list(LEG_NAMES)}")
+        check_legs(f"term {name!r}", value)
         cols = [torch.as_tensor(value.get(leg, 1.0), dtype=torch.float32) for leg in LEG_NAMES]
         rows = max(c.numel() for c in cols)
         t = torch.stack([c.reshape(-1).expand(rows) for c in cols], dim=-1)
