@@ -28,6 +28,11 @@ class TermSampler:
         self.fixed = {
             k: fixed_tensor(k, t.fixed) for k, t in self.terms.items() if t.fixed is not None
         }
+        self.lock = {  # per-leg lock probabilities [4], worked out once, not at every draw
+            k: leg_probabilities(f"term {k!r}: lock_prob", t.lock_prob)
+            for k, t in self.terms.items()
+            if isinstance(t, JointLimitTerm)
+        }
 
     def fixed_rows(self) -> dict[str, int]:
         """Rows of each per-env fixed value (terms with one shared value are left out)."""
@@ -56,7 +61,7 @@ class TermSampler:
         value = low + (high - low) * torch.rand(k, width, generator=generator)
         if isinstance(term, JointLimitTerm):
             constrained = torch.rand(k, width, generator=generator) < term.prob
-            lock = leg_probabilities(f"term {name!r}: lock_prob", term.lock_prob)
+            lock = self.lock[name]
             if lock.any():  # drawn only when asked: older streams stay as they were
                 locked = torch.rand(k, width, generator=generator) < lock
                 value = torch.where(locked, torch.zeros_like(value), value)
