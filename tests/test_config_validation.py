@@ -117,3 +117,27 @@ def test_base_trim_is_base_settle_with_the_heading_terms_doubled():
         assert t_scales[k] == 2 * s_scales[k]
     assert trim.randomization == settle.randomization and trim.ppo == settle.ppo
     assert trim.total_frames == 400 * trim.num_envs * trim.steps_per_env
+
+
+def test_rear_lock_stages_change_only_the_lock_share_and_the_decay():
+    with initialize_config_dir(config_dir=str(CONFIGS), version_base="1.3"):
+        trim = compose("ppo_urma", overrides=["preset=base_trim"])
+        rear = compose("ppo_urma", overrides=["preset=base_rear_lock"])
+        settle = compose("ppo_urma", overrides=["preset=base_rear_settle"])
+        low = compose("ppo_urma", overrides=["preset=base_rear_lock_low"])
+    lock = {
+        c.run_name: c.randomization.terms.joint_limit_scale.get("lock_prob")
+        for c in (trim, rear, settle, low)
+    }
+    assert lock == {
+        "ppo_urma_base_trim": None,
+        "ppo_urma_base_rear_lock": {"RL": 0.5, "RR": 0.5},
+        "ppo_urma_base_rear_settle": {"RL": 0.5, "RR": 0.5},
+        "ppo_urma_base_rear_lock_low": {"RL": 0.25, "RR": 0.25},
+    }
+    for stage in (rear, settle, low):
+        assert stage.env == trim.env
+        assert stage.ppo.lr_schedule == "linear" and stage.ppo.min_lr == trim.ppo.min_lr
+    assert settle.ppo.lr == low.ppo.lr == 1e-4 and rear.ppo.lr == trim.ppo.lr
+    assert settle.total_frames == 300 * settle.num_envs * settle.steps_per_env
+    assert low.total_frames == 200 * low.num_envs * low.steps_per_env
