@@ -141,3 +141,13 @@ def test_rear_lock_stages_change_only_the_lock_share_and_the_decay():
     assert settle.ppo.lr == low.ppo.lr == 1e-4 and rear.ppo.lr == trim.ppo.lr
     assert settle.total_frames == 300 * settle.num_envs * settle.steps_per_env
     assert low.total_frames == 200 * low.num_envs * low.steps_per_env
+
+
+def test_base_trim_control_is_base_trim_with_only_a_new_decay():
+    with initialize_config_dir(config_dir=str(CONFIGS), version_base="1.3"):
+        trim = compose("ppo_urma", overrides=["preset=base_trim"])
+        control = compose("ppo_urma", overrides=["preset=base_trim_control"])
+    assert control.env == trim.env and control.randomization == trim.randomization
+    assert control.ppo.lr == 1e-4 and trim.ppo.lr == 2e-4
+    assert {k for k in control.ppo if control.ppo[k] != trim.ppo[k]} == {"lr"}
+    assert control.total_frames == 200 * control.num_envs * control.steps_per_env
