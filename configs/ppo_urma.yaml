@@ -56,6 +56,7 @@ eval:
 checkpoint:
   every: 10                 # iterations between checkpoints (also one before the first, one at the end)
   keep_last: 3
+  keep_every: null          # also keep every checkpoint whose iteration is a multiple of this, for good
 
 blowup:                     # physics blow-ups (env resets per env step)
   warn_rate: 0.01           # warn when an iteration reaches this rate

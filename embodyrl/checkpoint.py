@@ -102,15 +102,23 @@ class CheckpointManager:
             are removed).
         keep_last: how many numbered checkpoints to keep (the oldest iterations are deleted
             first; the checkpoint just saved is never deleted). ``None`` keeps all of them.
+        keep_every: also keep, for good, every checkpoint whose iteration is a multiple of this
+            (the candidates a checkpoint selection compares; ``None``: none kept beyond
+            ``keep_last``).
     """
 
-    def __init__(self, dir: str | os.PathLike, keep_last: int | None = 3) -> None:
+    def __init__(
+        self, dir: str | os.PathLike, keep_last: int | None = 3, keep_every: int | None = None
+    ) -> None:
         if keep_last is not None and keep_last < 1:
             raise ValueError(f"keep_last must be >= 1 or None, got {keep_last}")
+        if keep_every is not None and keep_every < 1:
+            raise ValueError(f"keep_every must be >= 1 or None, got {keep_every}")
         self.dir = Path(dir)
         self.dir.mkdir(parents=True, exist_ok=True)
         remove_stale_temps(self.dir)
         self.keep_last = keep_last
+        self.keep_every = keep_every
 
     def path_for(self, iteration: int) -> Path:
         return self.dir / f"ckpt_{int(iteration):06d}.pt"
@@ -140,8 +148,13 @@ class CheckpointManager:
             return
         ckpts = self.checkpoints()
         for p in ckpts[: max(0, len(ckpts) - self.keep_last)]:
-            if p != keep:
+            if p != keep and not self._milestone(p):
                 p.unlink(missing_ok=True)
+
+    def _milestone(self, path: Path) -> bool:
+        """Whether ``path`` is kept for good (its iteration is a multiple of ``keep_every``)."""
+        m = _CKPT_RE.match(path.name)
+        return self.keep_every is not None and int(m.group(1)) % self.keep_every == 0
 
     def latest(self) -> Path | None:
         """``latest.pt`` if present, else the highest-iteration checkpoint, else ``None``."""

@@ -162,3 +162,13 @@ def test_rng_roundtrip_through_a_safe_checkpoint(tmp_path):
     torch.testing.assert_close(first[0], second[0])
     np.testing.assert_array_equal(first[1], second[1])
     assert first[2:] == second[2:]
+
+
+def test_keep_every_keeps_milestones_for_good_beside_the_last_few(tmp_path):
+    manager = CheckpointManager(tmp_path, keep_last=2, keep_every=40)
+    for it in range(0, 101, 10):
+        manager.save({"it": it}, it)
+    kept = [int(p.stem.split("_")[1]) for p in manager.checkpoints()]
+    assert kept == [0, 40, 80, 90, 100]
+    with pytest.raises(ValueError, match="keep_every must be >= 1"):
+        CheckpointManager(tmp_path, keep_every=0)

@@ -27,6 +27,7 @@ BAD = [
     ("total_frames=0", "total_frames=0", "integer >= 1"),
     ("checkpoint.every=0", "checkpoint.every=0", "integer >= 1"),
     ("checkpoint.keep_last=0", "checkpoint.keep_last=0", "integer >= 1"),
+    ("checkpoint.keep_every=0", "checkpoint.keep_every=0", "integer >= 1 or null"),
     ("ppo.epochs=0", "ppo.epochs=0", "integer >= 1"),
     ("ppo.minibatches=3", "ppo.minibatches=3", r"divisor of num_envs \* steps_per_env = 64"),
     ("ppo.clip_epsilon=-1", "ppo.clip_epsilon=-1", r"number in \(0.0, 1.0\]"),

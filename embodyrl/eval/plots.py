@@ -18,9 +18,11 @@ import numpy as np
 __all__ = [
     "EVAL_PANELS",
     "eval_conditions",
+    "figure_grid",
     "plot_eval_curves",
     "plot_learning_curves",
     "read_metrics_csv",
+    "save_figure",
 ]
 
 
@@ -108,7 +110,7 @@ def plot_learning_curves(
     xs = present(x_keys, "x")
     x_data = {x: _fill_x_by_step(data, data[x]) for x in xs}
 
-    fig, axes = _figure(len(ys), len(xs))
+    fig, axes = figure_grid(len(ys), len(xs))
     for i, y_key in enumerate(ys):
         y = data[y_key]
         for j, x_key in enumerate(xs):
@@ -120,7 +122,7 @@ def plot_learning_curves(
                 ax.set_xlabel(x_key)
             if j == 0:
                 ax.set_ylabel(y_key)
-    return _save(fig, out_png, title)
+    return save_figure(fig, out_png, title)
 
 
 #: The panels of :func:`plot_eval_curves`: the first metric of each tuple that the CSV logs
@@ -176,7 +178,7 @@ def plot_eval_curves(
         next(m for m in panel if m in logged) for panel in EVAL_PANELS if logged & set(panel)
     ]
     x = _fill_x_by_step(data, data["frames"])
-    fig, axes = _figure(1, len(metrics), width=4.0, height=3.2)
+    fig, axes = figure_grid(1, len(metrics), width=4.0, height=3.2)
     for ax, metric in zip(axes[0], metrics, strict=True):
         for i, (cond, probes) in enumerate(conditions.items()):
             for probe, style in (("oracle", "-"), (NO_ADAPTATION, "--")):
@@ -194,10 +196,10 @@ def plot_eval_curves(
         handles.append(Line2D([], [], color="grey", ls="--"))
         labels.append("dashed: No Adaptation")
     fig.legend(handles, labels, loc="outside right upper", fontsize="small")
-    return _save(fig, out_png, title)
+    return save_figure(fig, out_png, title)
 
 
-def _figure(rows: int, cols: int, width: float = 4.5, height: float = 3.0):
+def figure_grid(rows: int, cols: int, width: float = 4.5, height: float = 3.0):
     """A constrained-layout figure on the Agg canvas and its ``rows x cols`` axes."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
@@ -216,7 +218,8 @@ def _plot_xy(ax, x: np.ndarray, y: np.ndarray, **style) -> bool:
     return bool(ok.any())
 
 
-def _save(fig, out_png: str | os.PathLike, title: str | None) -> Path:
+def save_figure(fig, out_png: str | os.PathLike, title: str | None) -> Path:
+    """Save ``fig`` (titled ``title`` when given) as a 100-dpi PNG, creating its folder."""
     if title:
         fig.suptitle(title)
     out_png = Path(out_png)

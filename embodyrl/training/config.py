@@ -129,10 +129,14 @@ class CheckpointConfig:
     """iterations between checkpoints (one is also written before the first and at the end)"""
     keep_last: int = 3
     """numbered checkpoints kept besides latest.pt"""
+    keep_every: int | None = None
+    """also keep every checkpoint whose iteration is a multiple of this, for good (the
+    candidates of ``recipes/select_checkpoint.py``); null: none beyond ``keep_last``"""
 
     def __post_init__(self) -> None:
         check_int("checkpoint.every", self.every, 1)
         check_int("checkpoint.keep_last", self.keep_last, 1)
+        check_int("checkpoint.keep_every", self.keep_every, 1, optional=True)
 
 
 @dataclass

@@ -62,7 +62,9 @@ class PPOTrainer:
         if resume_state is not None:
             check_resume_config(resume_state["config"], self.raw_cfg)
         self.run_dir = Path(run_dir)
-        self.checkpoints = _checkpoint_dir(self.run_dir, c.checkpoint.keep_last)
+        self.checkpoints = _checkpoint_dir(
+            self.run_dir, c.checkpoint.keep_last, c.checkpoint.keep_every
+        )
         self.evaluator = evaluator
         torch.manual_seed(c.seed)
         if c.threads:
@@ -274,11 +276,11 @@ class PPOTrainer:
         return {f"loss/{k}": v / n for k, v in sums.items()}
 
 
-def _checkpoint_dir(run_dir: Path, keep_last: int) -> CheckpointManager:
+def _checkpoint_dir(run_dir: Path, keep_last: int, keep_every: int | None) -> CheckpointManager:
     """The run's checkpoints, after checking that the run folder can be written to."""
     try:
         run_dir.mkdir(parents=True, exist_ok=True)
-        manager = CheckpointManager(run_dir / "checkpoints", keep_last)
+        manager = CheckpointManager(run_dir / "checkpoints", keep_last, keep_every)
         for folder in (run_dir, manager.dir):
             tempfile.TemporaryFile(dir=folder).close()  # a read-only folder fails here
         return manager
