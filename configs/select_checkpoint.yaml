@@ -7,7 +7,7 @@ test_seed: 123            # the test evaluation's seed, refused as the validatio
 trials: 64                # trials per condition (the test evaluation uses 100)
 num_steps: null           # default: one full episode (1000 steps, 20 s)
 hard_conditions: [description_probes]   # Oracle and No Adaptation both run on these
-conditions: [nominal_commands, fr_leg_0.3, payload_5kg]  # the criteria's, Oracle only
+criteria_conditions: [nominal_commands, fr_leg_0.3, payload_5kg]  # Oracle only (not `conditions`: Hydra reserves it)
 band: {}                  # overrides of EvaluationBand (embodyrl/tasks/band.py)
 failure:
   joint_speed_limit: 15.0 # rad/s: a trial fails when any joint exceeds it

@@ -49,7 +49,7 @@ def main(cfg: DictConfig) -> None:
     band = None if cfg.band is None else dataclass_from_dict(EvaluationBand, cfg.band, "band")
     rule = dataclass_from_dict(FailureRule, cfg.failure, "failure")
     hard = [c.name for c in as_conditions(to_plain(cfg.hard_conditions))]
-    conditions = to_plain(cfg.conditions)
+    conditions = to_plain(cfg.criteria_conditions)
     criteria = to_plain(cfg.criteria)
     out = Path(cfg.out_dir or HydraConfig.get().runtime.output_dir)
     protocol = {

@@ -86,7 +86,7 @@ def score_candidate(
         )
     status = {c: gap_status(results[c][TRUE], results[c][NOMINAL]) for c in hard}
     gaps = [results[c][TRUE]["return"] - results[c][NOMINAL]["return"] for c in hard]
-    failed = failed_criteria(verdicts)
+    failed = [_failure(name, verdicts[name]) for name in failed_criteria(verdicts)]
     return CandidateScore(
         label=label,
         checkpoint=str(checkpoint),
@@ -98,6 +98,13 @@ def score_candidate(
         reversals=[c for c in hard if status[c] == ORACLE_BELOW],
         mean_gap=sum(gaps) / len(gaps) if gaps else math.nan,
     )
+
+
+def _failure(name: str, verdict: Mapping[str, Any]) -> str:
+    """``"nominal_lateral/vy 0.18 (needs >= 0.2)"``."""
+    value = verdict.get("value")
+    shown = "undefined" if value is None else f"{value:.3g}"
+    return f"{name} {shown} (needs {verdict['op']} {verdict['threshold']:g})"
 
 
 def select(scores: Sequence[CandidateScore]) -> CandidateScore:
@@ -183,7 +190,7 @@ def selection_table(scores: Sequence[CandidateScore], selected: CandidateScore) 
     """Markdown: one row per candidate, the selected one marked."""
     rows = [
         [
-            f"**{s.label}** (selected)" if s is selected else s.label,
+            f"**{s.label}** (selected)" if s.label == selected.label else s.label,
             f"{s.criteria_passed} of {s.criteria_total}",
             ", ".join(s.failed) or "-",
             f"{len(s.wins)}: {', '.join(s.wins) or '-'}",
@@ -201,6 +208,23 @@ def selection_table(scores: Sequence[CandidateScore], selected: CandidateScore) 
         "mean return gap",
     ]
     return markdown_table(head, rows)
+
+
+def selection_lines(summary: Mapping[str, Any]) -> list[str]:
+    """Markdown for a ``selection.json`` (registered in
+    :data:`embodyrl.reports.results_doc.RESULT_FILES`): the protocol, the table, the choice."""
+    scores = [CandidateScore(**c) for c in summary["candidates"]]
+    selected = CandidateScore(**summary["selected"])
+    p = summary["protocol"]
+    return [
+        f"Validation seed {p['seed']}, {p['trials']} trials a condition; Oracle and No "
+        f"Adaptation on {', '.join(p['hard_conditions'])}. Rule: {summary['rule']}. "
+        f"Command: `{summary['command']}` (commit {summary['commit'][:7]}).",
+        "",
+        *selection_table(scores, selected),
+        "",
+        f"Selected: **{selected.label}** (`{selected.checkpoint}`).",
+    ]
 
 
 def plot_selection(
@@ -251,5 +275,6 @@ __all__ = [
     "plot_selection",
     "score_candidate",
     "select",
+    "selection_lines",
     "selection_table",
 ]

@@ -200,6 +200,34 @@ def write_evaluation(
     return atomic_write(out / filename, json.dumps(evaluation, indent=2))
 
 
+def export_training(
+    checkpoint: str | Path, out_dir: str | Path, lineage_parent: str | Path | None = None
+) -> dict:
+    """Copy the checkpoint (unless it already is ``out_dir/policy.pt``), its metrics CSV and a
+    learning-curve PNG to ``out_dir`` and freeze its lineage (``lineage_parent``: where its
+    ``init_from`` parent lives now, if it moved). Returns the checkpoint's state."""
+    checkpoint, out = Path(checkpoint), Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    state = load_checkpoint(checkpoint)
+    if checkpoint.resolve() == (out / "policy.pt").resolve():
+        return state
+    shutil.copyfile(checkpoint, out / "policy.pt")
+    run_dir = Path(state.get("run_dir", checkpoint.parent.parent))
+    metrics_csv = run_dir / "metrics.csv"
+    if metrics_csv.is_file():
+        shutil.copyfile(metrics_csv, out / "metrics.csv")
+        with open(metrics_csv, newline="") as f:
+            columns = next(csv.reader(f), [])
+        keys = tuple(k for k in CURVE_KEYS if k in columns)
+        if keys:
+            plot_learning_curves(
+                metrics_csv, out / "learning_curve.png", y_keys=keys, title=out.name
+            )
+    parent = str(lineage_parent) if lineage_parent else None
+    atomic_write(out / LINEAGE, json.dumps(lineage(state, parent=parent), indent=2) + "\n")
+    return state
+
+
 def export_run(
     checkpoint: str | Path,
     out_dir: str | Path,
@@ -208,31 +236,12 @@ def export_run(
     lineage_parent: str | Path | None = None,
     **details: Any,
 ) -> Path:
-    """Copy the checkpoint (unless it already is ``out_dir/policy.pt``), its metrics CSV and
-    a learning-curve PNG to ``out_dir``, freeze its lineage (``lineage_parent``: where its
-    ``init_from`` parent lives now, if it moved), write ``eval.json`` (``details``: the
-    keywords of :func:`write_evaluation`: notes, videos, protocol) and render ``MODEL_CARD.md``.
+    """:func:`export_training`, then write ``eval.json`` (``details``: the keywords of
+    :func:`write_evaluation`: notes, videos, protocol) and render ``MODEL_CARD.md``.
     Returns the card's path."""
-    checkpoint, out = Path(checkpoint), Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    state = load_checkpoint(checkpoint)
-    if checkpoint.resolve() != (out / "policy.pt").resolve():
-        shutil.copyfile(checkpoint, out / "policy.pt")
-        run_dir = Path(state.get("run_dir", checkpoint.parent.parent))
-        metrics_csv = run_dir / "metrics.csv"
-        if metrics_csv.is_file():
-            shutil.copyfile(metrics_csv, out / "metrics.csv")
-            with open(metrics_csv, newline="") as f:
-                columns = next(csv.reader(f), [])
-            keys = tuple(k for k in CURVE_KEYS if k in columns)
-            if keys:
-                plot_learning_curves(
-                    metrics_csv, out / "learning_curve.png", y_keys=keys, title=out.name
-                )
-        parent = str(lineage_parent) if lineage_parent else None
-        atomic_write(out / LINEAGE, json.dumps(lineage(state, parent=parent), indent=2) + "\n")
-    write_evaluation(out, results, verdicts, **details)
-    return render_card(out, state)
+    state = export_training(checkpoint, out_dir, lineage_parent)
+    write_evaluation(out_dir, results, verdicts, **details)
+    return render_card(out_dir, state)
 
 
 __all__ = [
@@ -240,6 +249,7 @@ __all__ = [
     "card_lineage",
     "evaluation_lines",
     "export_run",
+    "export_training",
     "render_card",
     "write_evaluation",
 ]

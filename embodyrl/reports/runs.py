@@ -98,10 +98,19 @@ def _description_matters(results: Mapping[str, Any]) -> dict[str, Any] | None:
     return {"k": len(above), "n": len(probed), "conditions": above, "reversed": below}
 
 
+def _validation_outcome(artifact: Path) -> dict[str, Any] | None:
+    """A run judged on the validation seed only: which candidate its ``selection.json`` chose."""
+    path = artifact / "selection.json"
+    if not path.is_file():
+        return None
+    selection = json.loads(path.read_text())
+    return {"validation_only": True, "selected": selection["selected"]["label"]}
+
+
 def _outcome(artifact: Path) -> tuple[dict[str, Any] | None, dict[str, Any] | None]:
     path = artifact / "eval.json"
     if not path.is_file():
-        return None, None
+        return _validation_outcome(artifact), None
     evaluation = json.loads(path.read_text())
     verdicts = evaluation.get("criteria") or {}
     failed = failed_criteria(verdicts)
@@ -144,6 +153,11 @@ def _value(value: Any) -> str:
 def _outcome_cell(criteria: Mapping[str, Any] | None) -> str:
     if criteria is None:
         return "not evaluated (no eval.json)"
+    if criteria.get("validation_only"):
+        return (
+            "validation seed only: no test evaluation; its selection (selection.json) chose "
+            f"{criteria['selected']}"
+        )
     cell = f"{criteria['passed']} of {criteria['total']} criteria"
     return cell + (f"; fails {', '.join(criteria['failed'])}" if criteria["failed"] else "")
 

@@ -17,6 +17,7 @@ from embodyrl.eval.selection import (
     score_candidate,
     select,
 )
+from embodyrl.reports.results_doc import artifact_sections
 
 ROOT = Path(__file__).resolve().parents[2]
 HARD = ["fr_leg_0.1", "rl_locked"]
@@ -27,7 +28,15 @@ def row(ret: float, half: float = 1.0) -> dict:
 
 
 def verdicts(passed: int, total: int = 3) -> dict:
-    return {f"c{i}/m": {"passed": i < passed} for i in range(total)}
+    return {
+        f"c{i}/m": {
+            "value": 1.0 if i < passed else None,
+            "op": ">=",
+            "threshold": 1.0,
+            "passed": i < passed,
+        }
+        for i in range(total)
+    }
 
 
 def score(label: str, fr: tuple, rl: tuple, passed: int = 3):
@@ -50,6 +59,7 @@ def test_rule_ranks_criteria_then_wins_then_reversals_then_gap_and_ties_go_early
     two_wins_one_failed = score("a", fr=(110.0, 100.0), rl=(60.0, 50.0), passed=2)
     one_win = score("b", fr=(110.0, 100.0), rl=(50.0, 50.0))
     one_win_reversal = score("c", fr=(110.0, 100.0), rl=(40.0, 50.0))
+    assert two_wins_one_failed.failed == ["c2/m undefined (needs >= 1)"]
     assert select([two_wins_one_failed, one_win_reversal, one_win]) is one_win
     assert select([one_win_reversal, two_wins_one_failed]) is one_win_reversal
     bigger_gap = score("d", fr=(130.0, 100.0), rl=(50.0, 50.0))
@@ -100,7 +110,7 @@ def run_selection(out: Path, *extra: str) -> subprocess.CompletedProcess:
         "trials=2",
         "num_steps=5",
         "hard_conditions=[fl_locked,payload_7kg]",
-        "conditions=[nominal_forward]",
+        "criteria_conditions=[nominal_forward]",
         "~criteria",
         '+criteria={nominal_forward: {survival: ">= 0.5"}}',
         f"out_dir={out}",
@@ -122,6 +132,9 @@ def test_recipe_selects_writes_and_resumes(tmp_path):
     assert summary["selected"]["label"] in {c["label"] for c in summary["candidates"]}
     assert summary["protocol"]["seed"] == 2027 and summary["protocol"]["trials"] == 2
     assert (out / "selection.png").stat().st_size > 0
+    lines = artifact_sections(out)[f"{out.name}:selection"]
+    assert f"**{summary['selected']['label']}** (selected)" in lines
+    assert "Validation seed 2027, 2 trials a condition" in lines
     files = sorted((out / "candidates").glob("*.json"))
     assert len(files) == 2
     ev = json.loads(files[0].read_text())

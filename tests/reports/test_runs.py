@@ -118,3 +118,15 @@ def test_the_recipe_writes_runs_json_that_the_results_doc_renders(tmp_path, monk
     assert "| parent (`ppo_parent`) | scratch |" in printed and f"wrote {out}" in printed
     section = artifact_sections(out.parent)["runs:runs"]
     assert section == "\n".join(runs_lines(json.loads(out.read_text()))) + "\n"
+
+
+def test_a_run_judged_on_the_validation_seed_only_says_what_its_selection_chose(tmp_path):
+    parent, _ = fake_runs(tmp_path)
+    selection = {"selected": {"label": "other_run@400"}, "candidates": []}
+    (parent / "selection.json").write_text(json.dumps(selection))
+    row = run_rows([parent])["runs"][0]
+    assert row["criteria"] == {"validation_only": True, "selected": "other_run@400"}
+    assert (
+        "validation seed only: no test evaluation; its selection (selection.json) chose "
+        "other_run@400" in runs_lines(run_rows([parent]))[2]
+    )
