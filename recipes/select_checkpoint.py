@@ -5,7 +5,7 @@ python recipes/select_checkpoint.py \
 
 Each candidate is evaluated on the validation seed (Oracle and No Adaptation on the hard
 conditions, the Oracle on the criteria's), written to ``<out>/candidates/<label>.json`` as it
-finishes (a rerun skips what is done), ranked by the rule of :mod:`embodyrl.eval.selection`,
+finishes (a rerun skips what is done), ranked by the rule of :mod:`embodyrl.reports.selection`,
 and the result written to ``selection.json``, ``selection.md`` and ``selection.png``. Evaluate
 the selected checkpoint on the test seed afterwards with ``recipes/evaluate_locomotion.py``.
 """
@@ -32,13 +32,10 @@ from embodyrl.eval.selection import (
     check_validation_seed,
     checkpoint_iteration,
     evaluate_candidate,
-    plot_selection,
-    score_candidate,
-    select,
-    selection_table,
 )
 from embodyrl.io import atomic_write
 from embodyrl.provenance import git_commit
+from embodyrl.reports.selection import plot_selection, score_candidate, select, selection_table
 from embodyrl.tasks.band import EvaluationBand
 
 

@@ -32,7 +32,7 @@ RESULT_FILES: dict[str, str] = {
     "windows.json": "embodyrl.reports.adapter_sweep:sweep_lines",
     "adaptation.json": "embodyrl.reports.adaptation:adaptation_lines",
     "runs.json": "embodyrl.reports.runs:runs_lines",
-    "selection.json": "embodyrl.eval.selection:selection_lines",
+    "selection.json": "embodyrl.reports.selection:selection_lines",
 }
 
 

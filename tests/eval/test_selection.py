@@ -10,14 +10,9 @@ from pathlib import Path
 
 import pytest
 
-from embodyrl.eval.selection import (
-    candidate_label,
-    candidate_paths,
-    check_validation_seed,
-    score_candidate,
-    select,
-)
+from embodyrl.eval.selection import candidate_label, candidate_paths, check_validation_seed
 from embodyrl.reports.results_doc import artifact_sections
+from embodyrl.reports.selection import score_candidate, select
 
 ROOT = Path(__file__).resolve().parents[2]
 HARD = ["fr_leg_0.1", "rl_locked"]
