@@ -61,7 +61,8 @@ def main(cfg: DictConfig) -> None:
     }
     evaluations, scores = [], []
     for path in tqdm(paths, desc="candidates", unit="ckpt"):
-        label = candidate_label(path, checkpoint_iteration(path))
+        iteration = checkpoint_iteration(path)
+        label = candidate_label(path, iteration)
         ev = evaluate_candidate(
             path,
             out / "candidates" / f"{label}.json",
@@ -75,9 +76,7 @@ def main(cfg: DictConfig) -> None:
             rule=rule,
             protocol=protocol,
         )
-        score = score_candidate(
-            label, str(path), checkpoint_iteration(path), ev["results"], ev["criteria"], hard
-        )
+        score = score_candidate(label, str(path), iteration, ev["results"], ev["criteria"], hard)
         tqdm.write(
             f"{label}: {score.criteria_passed}/{score.criteria_total} criteria, Oracle above "
             f"No Ad. on {score.wins}, below on {score.reversals}, mean gap {score.mean_gap:+.1f}"

@@ -152,3 +152,28 @@ def test_base_trim_control_is_base_trim_with_only_a_new_decay():
     assert control.ppo.lr == 1e-4 and trim.ppo.lr == 2e-4
     assert {k for k in control.ppo if control.ppo[k] != trim.ppo[k]} == {"lr"}
     assert control.total_frames == 200 * control.num_envs * control.steps_per_env
+
+
+def test_selection_stages_change_only_what_their_comments_say():
+    def differing(a, b):
+        return {k for k in a if a[k] != b.get(k)} | {k for k in b if k not in a}
+
+    with initialize_config_dir(config_dir=str(CONFIGS), version_base="1.3"):
+        rear = compose("ppo_urma", overrides=["preset=base_rear_lock"])
+        select = compose("ppo_urma", overrides=["preset=base_select"])
+        settle = compose("ppo_urma", overrides=["preset=base_select_settle"])
+        more = compose("ppo_urma", overrides=["preset=base_select_more_bodies"])
+    assert select.env == rear.env and select.randomization == rear.randomization
+    assert differing(select.ppo, rear.ppo) == {"lr"} and select.ppo.lr == 1.5e-4
+    assert select.checkpoint.keep_every == 40 and select.eval.every == 0
+    assert select.total_frames == 240 * select.num_envs * select.steps_per_env
+    assert settle.randomization == select.randomization
+    assert differing(settle.env, select.env) == {"commands"}
+    assert differing(settle.ppo, select.ppo) == {"lr"}
+    assert differing(settle.env.commands, select.env.commands) == {"axis_only_prob"}
+    assert settle.env.commands.axis_only_prob == 0.5 and settle.ppo.lr == 5e-5
+    assert more.env == select.env and more.ppo == select.ppo
+    terms, base_terms = more.randomization.terms, select.randomization.terms
+    assert differing(terms.joint_limit_scale, base_terms.joint_limit_scale) == {"prob"}
+    assert terms.joint_limit_scale.prob == 0.3 and base_terms.joint_limit_scale.prob == 0.15
+    assert more.total_frames == 160 * more.num_envs * more.steps_per_env
