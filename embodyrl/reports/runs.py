@@ -25,6 +25,7 @@ from typing import Any
 from embodyrl.checkpoint import load_checkpoint
 from embodyrl.envs.config import DEFAULT_REWARD_SCALES
 from embodyrl.eval.descriptions import NOMINAL, TRUE
+from embodyrl.reports.adaptation import GAP, ORACLE_BELOW, gap_status
 from embodyrl.reports.model_card import card_lineage
 from embodyrl.reports.tables import failed_criteria, markdown_table, nested
 
@@ -93,8 +94,9 @@ def _description_matters(results: Mapping[str, Any]) -> dict[str, Any] | None:
     }
     if not probed:
         return None
-    above = [c for c, (o, n) in probed.items() if o["return_ci_low"] > n["return_ci_high"]]
-    below = [c for c, (o, n) in probed.items() if o["return_ci_high"] < n["return_ci_low"]]
+    status = {c: gap_status(o, n) for c, (o, n) in probed.items()}
+    above = [c for c, st in status.items() if st == GAP]
+    below = [c for c, st in status.items() if st == ORACLE_BELOW]
     return {"k": len(above), "n": len(probed), "conditions": above, "reversed": below}
 
 

@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from embodyrl.eval.descriptions import NOMINAL, TRUE
+from embodyrl.eval.plots import figure_grid, save_figure
 from embodyrl.reports.adaptation import GAP, ORACLE_BELOW, gap_status
 from embodyrl.reports.tables import failed_criteria, markdown_table
 
@@ -144,8 +145,6 @@ def plot_selection(
 ) -> Path:
     """Per hard condition, Oracle - No Adaptation return (with the two intervals' combined
     half-width) across the candidates, and the criteria passed."""
-    from embodyrl.eval.plots import figure_grid, save_figure
-
     cols = 4
     rows = math.ceil((len(hard) + 1) / cols)
     fig, axes = figure_grid(rows, cols, width=3.6, height=2.6)
