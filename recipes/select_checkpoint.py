@@ -45,7 +45,8 @@ def main(cfg: DictConfig) -> None:
     paths = candidate_paths(to_plain(cfg.candidates))
     band = None if cfg.band is None else dataclass_from_dict(EvaluationBand, cfg.band, "band")
     rule = dataclass_from_dict(FailureRule, cfg.failure, "failure")
-    hard = [c.name for c in as_conditions(to_plain(cfg.hard_conditions))]
+    hard_conditions = as_conditions(to_plain(cfg.hard_conditions))
+    hard = [c.name for c in hard_conditions]
     conditions = to_plain(cfg.criteria_conditions)
     criteria = to_plain(cfg.criteria)
     out = Path(cfg.out_dir or HydraConfig.get().runtime.output_dir)
@@ -67,7 +68,7 @@ def main(cfg: DictConfig) -> None:
             path,
             out / "candidates" / f"{label}.json",
             conditions=conditions,
-            hard=to_plain(cfg.hard_conditions),
+            hard=hard_conditions,
             criteria=criteria,
             trials=cfg.trials,
             seed=cfg.seed,

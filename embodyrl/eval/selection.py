@@ -97,7 +97,7 @@ def evaluate_candidate(
     evaluation = {"protocol": protocol, "results": results, "criteria": verdicts}
     out_file.parent.mkdir(parents=True, exist_ok=True)
     atomic_write(out_file, json.dumps(evaluation, indent=2))
-    return json.loads(out_file.read_text())
+    return json.loads(out_file.read_text())  # as a resumed run reads it (JSON types)
 
 
 def checkpoint_iteration(path: str | Path) -> int:
