@@ -16,6 +16,8 @@ from embodyrl.envs.description import BODY_DESC_DIM, JOINT_DESC_DIM
 
 #: Per-joint state width: (q - q_nominal) x joint_pos, qdot x joint_vel, previous action.
 JOINT_STATE_DIM = 3
+#: The previous action's column in the joint state.
+PREV_ACTION_COLUMN = 2
 #: Body state width: angular velocity (3) x ang_vel, command (3) x command, gravity (3).
 BODY_STATE_DIM = 9
 #: Privileged width: body-frame linear velocity (3) x lin_vel, height (1), foot contacts (4).

@@ -35,7 +35,12 @@ from torchrl.modules import IndependentNormal, ProbabilisticActor, TanhNormal, V
 
 from embodyrl import keys
 from embodyrl.envs.description import BODY_DESC_DIM, JOINT_DESC_DIM
-from embodyrl.envs.observation import BODY_STATE_DIM, JOINT_STATE_DIM, PRIVILEGED_DIM
+from embodyrl.envs.observation import (
+    BODY_STATE_DIM,
+    JOINT_STATE_DIM,
+    PREV_ACTION_COLUMN,
+    PRIVILEGED_DIM,
+)
 from embodyrl.modules.layers import HIDDEN_GAIN, mlp, orthogonal_linear, to_float32
 from embodyrl.modules.unique_rows import UniqueRows, per_unique_row
 
@@ -77,6 +82,12 @@ class URMAConfig:
     log_std_max: float = math.log(2.0)
     layer_norm_eps: float = 1e-6
     init_temperature: float = 1.0  # tau = exp(p) + 0.015 starts here
+    #: False: the actor's joint encoder sees each joint's position and velocity only, as the
+    #: paper's policy does ("joint state (position and velocity)"); the previous-action column
+    #: is zeroed (the critic still reads it), so weights load either way. Not a way to make the
+    #: description matter: one step of position and velocity alone already names a locked leg
+    #: (docs/base_policy.md, item 15).
+    actor_previous_action: bool = True
 
     def __post_init__(self) -> None:
         self.core_sizes = tuple(self.core_sizes)
@@ -189,6 +200,11 @@ class URMAActorCore(nn.Module):
         )
         self.log_std_head = orthogonal_linear(cfg.latent_dim, 1, gain=LOG_STD_GAIN)
         nn.init.constant_(self.log_std_head.bias, cfg.init_log_std)
+        keep = torch.ones(cfg.joint_state_dim)
+        if not cfg.actor_previous_action:
+            keep[PREV_ACTION_COLUMN] = 0.0
+        # Not persistent: checkpoints with and without the previous action have the same entries.
+        self.register_buffer("joint_state_keep", keep, persistent=False)
 
     def log_std(self, joint_latent: torch.Tensor) -> torch.Tensor:
         """Per-joint action log-std ``[..., J]`` (float32), from the latent only."""
@@ -205,6 +221,8 @@ class URMAActorCore(nn.Module):
         # Everything that depends on the latent alone runs once per distinct embodiment.
         unique = UniqueRows(joint_latent, row_dims=2)
         mask = unique.expand(self.joint_encoder.mask(unique.rows))
+        if not self.cfg.actor_previous_action:
+            joint_state = joint_state * self.joint_state_keep.to(joint_state.dtype)
         feature, value = self.joint_encoder.aggregate(mask, joint_state)
         core_out = self.core(torch.cat([feature, body_state, body_description], dim=-1))
         # Stop-grad on the value branch: the decoder does not shape the value encoder.

@@ -33,6 +33,7 @@ RESULT_FILES: dict[str, str] = {
     "adaptation.json": "embodyrl.reports.adaptation:adaptation_lines",
     "runs.json": "embodyrl.reports.runs:runs_lines",
     "selection.json": "embodyrl.reports.selection:selection_lines",
+    "identifiability.json": "embodyrl.reports.identifiability:identifiability_lines",
 }
 
 

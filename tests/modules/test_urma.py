@@ -319,3 +319,31 @@ def test_ppo_loss_decreases():
     assert final.item() < initial.item()
     assert final_terms["loss_objective"].item() < initial_terms["loss_objective"].item()
     assert final_terms["loss_critic"].item() < initial_terms["loss_critic"].item()
+
+
+def test_actor_without_previous_action_ignores_that_column_only():
+    """``actor_previous_action=False``: the paper's joint state (position, velocity) for the
+    actor; the critic still reads the previous action, and the weights load either way."""
+    from dataclasses import replace
+
+    from embodyrl.envs.observation import PREV_ACTION_COLUMN
+
+    torch.manual_seed(0)
+    with_prev = make_urma_actor(SMALL)
+    without = make_urma_actor(replace(SMALL, actor_previous_action=False))
+    without.load_state_dict(with_prev.state_dict())  # same entries: the mask is not persistent
+    assert set(without.state_dict()) == set(with_prev.state_dict())
+    td = make_td(batch=(5,), seed=3)
+    other_prev = td.clone()
+    other_prev["joint_state"][..., PREV_ACTION_COLUMN] += 1.0
+    other_pos = td.clone()
+    other_pos["joint_state"][..., 0] += 0.5
+    with set_exploration_type(ExplorationType.DETERMINISTIC):
+        loc = without(td.clone())["loc"]
+        torch.testing.assert_close(without(other_prev)["loc"], loc, rtol=0, atol=0)
+        assert not torch.allclose(without(other_pos)["loc"], loc)
+        assert not torch.allclose(with_prev(other_prev)["loc"], with_prev(td.clone())["loc"])
+        # Same weights, previous action zeroed by hand: the same actions.
+        zeroed = td.clone()
+        zeroed["joint_state"][..., PREV_ACTION_COLUMN] = 0.0
+        torch.testing.assert_close(with_prev(zeroed)["loc"], loc)

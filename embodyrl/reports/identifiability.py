@@ -1,0 +1,39 @@
+"""Markdown of an ``identifiability.json`` (:func:`embodyrl.eval.identifiability.identifiability`):
+one row per condition, one column per (feature set, window)."""
+
+from __future__ import annotations
+
+
+def identifiability_lines(data: dict) -> list[str]:
+    """The protocol line and the accuracy table (held-out trials' mean, 95 % interval)."""
+    p = data["protocol"]
+    lines = [
+        f"Protocol: `{p['checkpoint']}` (md5 {p['checkpoint_md5'][:12]}) fed the "
+        f"`{p['description']}` description; {p['trials']} trials per body (seed {p['seed']}, "
+        f"the evaluation band), steps {p['skip']}-{p['steps']} of each, a window ending every "
+        f"{p['stride']} steps; reference body `{p['reference']}`; commit "
+        f"`{str(p['commit'])[:12]}`.",
+        "",
+        "Held-out accuracy of a classifier telling the body from the reference by the policy's "
+        "own observations (0.5 = chance; mean over held-out trials, 95 % interval). Columns: "
+        "the joint-state columns used / the window length T in steps. Physics: the largest "
+        "change of any true joint position against the reference on the same trials, and the "
+        "share of trials that change at all (0 and 0: the body never touched the physics).",
+        "",
+    ]
+    first = next(iter(data["rows"].values()))["cells"]
+    lines += [
+        "| body | probed on | max joint change (rad) | trials changed | " + " | ".join(first) + " |",
+        "|---|---|---|---|" + "---|" * len(first),
+    ]
+    for name, row in data["rows"].items():
+        cells = [
+            f"{c['accuracy']:.3f} [{c['ci_low']:.2f}, {min(c['ci_high'], 1.0):.2f}]"
+            for c in row["cells"].values()
+        ]
+        physics = f"{row['max_joint_pos_change']:.3f} | {row['trials_changed']:.2f}"
+        lines.append(f"| {name} | {row['probed']} | {physics} | " + " | ".join(cells) + " |")
+    return lines
+
+
+__all__ = ["identifiability_lines"]

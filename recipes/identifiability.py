@@ -1,0 +1,53 @@
+"""How well the policy's own observations name a body without the description
+(docs/evaluation.md, "Identifiability from the policy's observations").
+
+python recipes/identifiability.py checkpoint=<policy.pt> out_dir=<dir>
+
+Writes ``<out_dir>/identifiability.json`` (``recipes/render_results.py`` renders it into the
+artifact folder's sections) and prints the table.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import hydra
+from hydra.core.hydra_config import HydraConfig
+from omegaconf import DictConfig, OmegaConf
+from tqdm import tqdm
+
+from embodyrl.eval.conditions import as_conditions
+from embodyrl.eval.identifiability import identifiability
+from embodyrl.io import atomic_write
+from embodyrl.reports.identifiability import identifiability_lines
+
+
+@hydra.main(config_path="../configs", config_name="identifiability", version_base="1.3")
+def main(cfg: DictConfig) -> None:
+    out_dir = Path(cfg.out_dir) if cfg.out_dir else Path(HydraConfig.get().runtime.output_dir)
+    bodies = OmegaConf.to_container(cfg.bodies, resolve=True)
+    total = 2 * len(as_conditions([cfg.reference, *bodies])) - 1  # rollouts, then classifiers
+    with tqdm(total=total, desc="identifiability", unit="stage") as bar:
+        data = identifiability(
+            cfg.checkpoint,
+            bodies,
+            reference=cfg.reference,
+            description=cfg.description,
+            windows=list(cfg.windows),
+            feature_sets=list(cfg.feature_sets),
+            trials=cfg.trials,
+            steps=cfg.steps,
+            skip=cfg.skip,
+            stride=cfg.stride,
+            seed=cfg.seed,
+            tick=lambda stage: (bar.set_postfix_str(stage), bar.update()),
+        )
+    out_dir.mkdir(parents=True, exist_ok=True)
+    path = atomic_write(out_dir / "identifiability.json", json.dumps(data, indent=2) + "\n")
+    print("\n".join(identifiability_lines(data)))
+    print(f"results: {path}")
+
+
+if __name__ == "__main__":
+    main()

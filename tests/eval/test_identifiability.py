@@ -1,0 +1,140 @@
+"""Identifiability probe (embodyrl.eval.identifiability): windows cut from the right steps and
+joints, a classifier that finds a real difference and stays at chance without one, the
+condition-to-leg rule, argument errors, and the recipe end to end on a tiny policy."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+
+from embodyrl.checkpoint import save_checkpoint
+from embodyrl.eval.identifiability import (
+    TRUNK_COLUMNS,
+    identifiability,
+    physics_change,
+    probe_accuracy,
+    restricted_leg,
+    window_features,
+)
+from embodyrl.modules import URMAConfig, make_urma_actor
+from embodyrl.reports.identifiability import identifiability_lines
+from embodyrl.tasks.conditions import resolve_conditions
+
+ROOT = Path(__file__).resolve().parents[2]
+SMALL = URMAConfig(
+    latent_dim=16, mask_dim=8, core_sizes=(32, 16), decoder_hidden=16, critic_sizes=(32, 16)
+)
+
+
+def test_windows_hold_consecutive_steps_of_the_probed_leg_only():
+    n, s, j = 2, 12, 12
+    joint = torch.arange(n * s * j * 3, dtype=torch.float32).reshape(n, s, j, 3)
+    body = torch.randn(n, s, 9)
+    w = window_features(joint, body, "RL", (0, 1), window=3, stride=4)
+    assert w.shape == (n, 3, 3 * 3 * 2)  # windows end at steps 2, 6, 10; RL's 3 joints x 2 cols
+    # The first window of trial 1: steps 0, 1, 2 of joints 6-8 (RL), columns 0 and 1.
+    expected = joint[1, 0:3, 6:9][..., :2].flatten()
+    torch.testing.assert_close(w[1, 0], expected)
+    whole = window_features(joint, body, None, (2,), window=1, stride=1)
+    assert whole.shape == (n, s, j + len(TRUNK_COLUMNS))
+    torch.testing.assert_close(whole[0, 5, j:], body[0, 5, list(TRUNK_COLUMNS)])
+
+
+def test_window_arguments_are_checked():
+    joint, body = torch.zeros(1, 4, 12, 3), torch.zeros(1, 4, 9)
+    with pytest.raises(ValueError, match="window=5 exceeds the 4 steps"):
+        window_features(joint, body, "FL", (0,), window=5, stride=1)
+    with pytest.raises(ValueError, match="leg='XX'"):
+        window_features(joint, body, "XX", (0,), window=1, stride=1)
+    with pytest.raises(ValueError, match="must be >= 1"):
+        window_features(joint, body, "FL", (0,), window=0, stride=1)
+
+
+def test_classifier_finds_a_difference_and_stays_at_chance_without_one():
+    g = torch.Generator().manual_seed(0)
+    neg = torch.randn(16, 20, 6, generator=g)
+    shifted = torch.randn(16, 20, 6, generator=g) + torch.tensor([6.0, 0, 0, 0, 0, 0])  # Bayes accuracy 0.999
+    same = torch.randn(16, 20, 6, generator=g)
+    found = probe_accuracy(shifted, neg, iterations=200)
+    assert found["accuracy"] > 0.95 and found["held_out_trials"] == 8
+    chance = probe_accuracy(same, neg, iterations=200)
+    assert 0.3 < chance["accuracy"] < 0.7
+    assert chance["ci_low"] < 0.5 < chance["ci_high"]
+    with pytest.raises(ValueError, match="leaves no training or no held-out trial"):
+        probe_accuracy(same[:1], neg[:1])
+    with pytest.raises(ValueError, match="windows differ"):
+        probe_accuracy(same[:, :, :5], neg)
+
+
+def test_only_a_single_restricted_leg_is_probed_on_that_leg():
+    by_name = {c.name: c for c in resolve_conditions(["fr_leg_0.1", "rl_locked", "payload_7kg"])}
+    assert restricted_leg(by_name["fr_leg_0.1"]) == "FR"
+    assert restricted_leg(by_name["rl_locked"]) == "RL"
+    assert restricted_leg(by_name["payload_7kg"]) is None
+    combined = resolve_conditions(
+        [{"name": "c", "joint_limit_scale": {"FR": 0.3}, "trunk_mass_offset": 5.0, "command": {"vx": 0.5}}]
+    )[0]
+    assert restricted_leg(combined) is None  # a leg and a payload: the whole body is probed
+
+
+@pytest.fixture(scope="module")
+def checkpoint(tmp_path_factory):
+    torch.manual_seed(0)
+    actor = make_urma_actor(SMALL)
+    path = tmp_path_factory.mktemp("ident") / "policy.pt"
+    config = {"model": {k: getattr(SMALL, k) for k in ("latent_dim", "mask_dim", "decoder_hidden")}
+              | {"core_sizes": list(SMALL.core_sizes), "critic_sizes": list(SMALL.critic_sizes)}}
+    save_checkpoint(path, {"actor": actor.state_dict(), "config": config})
+    return path
+
+
+def test_identifiability_rows_and_refusals(checkpoint):
+    kwargs = dict(trials=4, steps=12, skip=2, stride=2, windows=(1, 3), feature_sets=["q, qdot"])
+    data = identifiability(checkpoint, ["fl_locked", "payload_7kg"], **kwargs)
+    assert data["protocol"]["reference"] == "nominal_forward"
+    assert data["protocol"]["description"] == "nominal" and data["protocol"]["trials"] == 4
+    assert data["rows"]["fl_locked"]["probed"] == "FL"
+    assert data["rows"]["payload_7kg"]["probed"] == "whole body"
+    assert data["rows"]["fl_locked"]["trials_changed"] == 1.0  # a locked leg moves every trial
+    assert set(data["rows"]["fl_locked"]["cells"]) == {"q, qdot / T=1", "q, qdot / T=3"}
+    for row in data["rows"].values():
+        for cell in row["cells"].values():
+            assert 0.0 <= cell["accuracy"] <= 1.0 and cell["held_out_trials"] == 2
+    text = "\n".join(identifiability_lines(data))
+    assert "| fl_locked | FL |" in text and "q, qdot / T=3" in text
+    with pytest.raises(ValueError, match="feature_sets"):
+        identifiability(checkpoint, ["fl_locked"], feature_sets=["torque"])
+    with pytest.raises(ValueError, match="reference's command"):
+        identifiability(checkpoint, ["nominal_turning"], **kwargs)
+    with pytest.raises(FileNotFoundError, match="no such file"):
+        identifiability(checkpoint.parent / "missing.pt", ["fl_locked"])
+
+
+def test_recipe_writes_the_json(checkpoint, tmp_path):
+    out = tmp_path / "out"
+    cmd = [
+        sys.executable, "recipes/identifiability.py", f"checkpoint={checkpoint}",
+        f"out_dir={out}", "bodies=[fr_leg_0.1]", "trials=4", "steps=10", "skip=2", "stride=2",
+        "windows=[2]", "feature_sets=[prev action]", f"hydra.run.dir={tmp_path / 'hydra'}",
+    ]
+    done = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
+    data = json.loads((out / "identifiability.json").read_text())
+    assert list(data["rows"]) == ["fr_leg_0.1"]
+    assert "| fr_leg_0.1 | FR |" in done.stdout
+
+
+def test_physics_change_is_zero_only_where_no_trial_moved():
+    ref = torch.zeros(3, 5, 12)
+    same = physics_change(ref.clone(), ref)
+    assert same == {"max_joint_pos_change": 0.0, "trials_changed": 0.0}
+    body = ref.clone()
+    body[1, 4, 7] = 0.25
+    moved = physics_change(body, ref)
+    assert moved["max_joint_pos_change"] == pytest.approx(0.25)
+    assert moved["trials_changed"] == pytest.approx(1 / 3)
