@@ -10,6 +10,8 @@ artifact folder's sections) and prints the table.
 from __future__ import annotations
 
 import json
+import shlex
+import sys
 from pathlib import Path
 
 import hydra
@@ -43,6 +45,7 @@ def main(cfg: DictConfig) -> None:
             seed=cfg.seed,
             tick=lambda stage: (bar.set_postfix_str(stage), bar.update()),
         )
+    data["protocol"]["command"] = shlex.join(["python", *sys.argv])
     out_dir.mkdir(parents=True, exist_ok=True)
     path = atomic_write(out_dir / "identifiability.json", json.dumps(data, indent=2) + "\n")
     print("\n".join(identifiability_lines(data)))

@@ -45,7 +45,8 @@ from embodyrl.provenance import git_commit
 from embodyrl.tasks.condition_env import make_condition_env
 from embodyrl.tasks.conditions import Condition
 
-#: Feature set name -> joint-state columns (docs/interfaces.md: position, velocity, previous action).
+#: Feature set name -> joint-state columns (docs/interfaces.md: position, velocity, previous
+#: action).
 FEATURE_SETS: dict[str, tuple[int, ...]] = {
     "q, qdot, prev action": (0, 1, 2),
     "q, qdot": (0, 1),
@@ -126,7 +127,9 @@ def probe_accuracy(
         )
     g = torch.Generator().manual_seed(seed)
     x = torch.cat([positive[:n_train], negative[:n_train]]).flatten(0, 1)
-    y = torch.cat([torch.ones(n_train * positive.shape[1]), torch.zeros(n_train * negative.shape[1])])
+    y = torch.cat(
+        [torch.ones(n_train * positive.shape[1]), torch.zeros(n_train * negative.shape[1])]
+    )
     mean, std = x.mean(0), x.std(0) + 1e-6
     torch.manual_seed(seed)
     net = nn.Sequential(
@@ -226,8 +229,14 @@ def identifiability(
     for cond in [ref, *conds]:
         observed.update(
             rollout_observations(
-                policy, [cond], trials=trials, steps=steps, skip=skip, seed=seed,
-                env_cfg=state["config"].get("env"), description=name,
+                policy,
+                [cond],
+                trials=trials,
+                steps=steps,
+                skip=skip,
+                seed=seed,
+                env_cfg=state["config"].get("env"),
+                description=name,
             )
         )
         if tick is not None:
@@ -240,8 +249,12 @@ def identifiability(
             for fset in feature_sets:
                 pos, neg = (
                     window_features(
-                        observed[c][keys.JOINT_STATE], observed[c][keys.BODY_STATE],
-                        leg, FEATURE_SETS[fset], window, stride,
+                        observed[c][keys.JOINT_STATE],
+                        observed[c][keys.BODY_STATE],
+                        leg,
+                        FEATURE_SETS[fset],
+                        window,
+                        stride,
                     )
                     for c in (cond.name, ref.name)
                 )

@@ -13,6 +13,7 @@ def identifiability_lines(data: dict) -> list[str]:
         f"the evaluation band), steps {p['skip']}-{p['steps']} of each, a window ending every "
         f"{p['stride']} steps; reference body `{p['reference']}`; commit "
         f"`{str(p['commit'])[:12]}`.",
+        *([f"Command: `{p['command']}`."] if "command" in p else []),
         "",
         "Held-out accuracy of a classifier telling the body from the reference by the policy's "
         "own observations (0.5 = chance; mean over held-out trials, 95 % interval). Columns: "
@@ -23,7 +24,9 @@ def identifiability_lines(data: dict) -> list[str]:
     ]
     first = next(iter(data["rows"].values()))["cells"]
     lines += [
-        "| body | probed on | max joint change (rad) | trials changed | " + " | ".join(first) + " |",
+        "| body | probed on | max joint change (rad) | trials changed | "
+        + " | ".join(first)
+        + " |",
         "|---|---|---|---|" + "---|" * len(first),
     ]
     for name, row in data["rows"].items():

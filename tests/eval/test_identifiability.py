@@ -58,7 +58,9 @@ def test_window_arguments_are_checked():
 def test_classifier_finds_a_difference_and_stays_at_chance_without_one():
     g = torch.Generator().manual_seed(0)
     neg = torch.randn(16, 20, 6, generator=g)
-    shifted = torch.randn(16, 20, 6, generator=g) + torch.tensor([6.0, 0, 0, 0, 0, 0])  # Bayes accuracy 0.999
+    shifted = torch.randn(16, 20, 6, generator=g) + torch.tensor(
+        [6.0, 0, 0, 0, 0, 0]
+    )  # Bayes accuracy 0.999
     same = torch.randn(16, 20, 6, generator=g)
     found = probe_accuracy(shifted, neg, iterations=200)
     assert found["accuracy"] > 0.95 and found["held_out_trials"] == 8
@@ -77,7 +79,14 @@ def test_only_a_single_restricted_leg_is_probed_on_that_leg():
     assert restricted_leg(by_name["rl_locked"]) == "RL"
     assert restricted_leg(by_name["payload_7kg"]) is None
     combined = resolve_conditions(
-        [{"name": "c", "joint_limit_scale": {"FR": 0.3}, "trunk_mass_offset": 5.0, "command": {"vx": 0.5}}]
+        [
+            {
+                "name": "c",
+                "joint_limit_scale": {"FR": 0.3},
+                "trunk_mass_offset": 5.0,
+                "command": {"vx": 0.5},
+            }
+        ]
     )[0]
     assert restricted_leg(combined) is None  # a leg and a payload: the whole body is probed
 
@@ -87,8 +96,10 @@ def checkpoint(tmp_path_factory):
     torch.manual_seed(0)
     actor = make_urma_actor(SMALL)
     path = tmp_path_factory.mktemp("ident") / "policy.pt"
-    config = {"model": {k: getattr(SMALL, k) for k in ("latent_dim", "mask_dim", "decoder_hidden")}
-              | {"core_sizes": list(SMALL.core_sizes), "critic_sizes": list(SMALL.critic_sizes)}}
+    config = {
+        "model": {k: getattr(SMALL, k) for k in ("latent_dim", "mask_dim", "decoder_hidden")}
+        | {"core_sizes": list(SMALL.core_sizes), "critic_sizes": list(SMALL.critic_sizes)}
+    }
     save_checkpoint(path, {"actor": actor.state_dict(), "config": config})
     return path
 
@@ -118,15 +129,25 @@ def test_identifiability_rows_and_refusals(checkpoint):
 def test_recipe_writes_the_json(checkpoint, tmp_path):
     out = tmp_path / "out"
     cmd = [
-        sys.executable, "recipes/identifiability.py", f"checkpoint={checkpoint}",
-        f"out_dir={out}", "bodies=[fr_leg_0.1]", "trials=4", "steps=10", "skip=2", "stride=2",
-        "windows=[2]", "feature_sets=[prev action]", f"hydra.run.dir={tmp_path / 'hydra'}",
+        sys.executable,
+        "recipes/identifiability.py",
+        f"checkpoint={checkpoint}",
+        f"out_dir={out}",
+        "bodies=[fr_leg_0.1]",
+        "trials=4",
+        "steps=10",
+        "skip=2",
+        "stride=2",
+        "windows=[2]",
+        "feature_sets=[prev action]",
+        f"hydra.run.dir={tmp_path / 'hydra'}",
     ]
     done = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr[-2000:]
     data = json.loads((out / "identifiability.json").read_text())
     assert list(data["rows"]) == ["fr_leg_0.1"]
     assert "| fr_leg_0.1 | FR |" in done.stdout
+    assert data["protocol"]["command"].startswith("python recipes/identifiability.py")
 
 
 def test_physics_change_is_zero_only_where_no_trial_moved():
