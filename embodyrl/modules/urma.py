@@ -96,6 +96,11 @@ class URMAConfig:
             raise ValueError(f"init_temperature must exceed {TEMPERATURE_OFFSET}")
         if not self.log_std_min < self.log_std_max:
             raise ValueError("log_std_min must be below log_std_max")
+        if not self.actor_previous_action and self.joint_state_dim <= PREV_ACTION_COLUMN:
+            raise ValueError(
+                f"actor_previous_action=False needs the previous action in joint-state column "
+                f"{PREV_ACTION_COLUMN}, but joint_state_dim={self.joint_state_dim}"
+            )
 
     @staticmethod
     def input_sizes(observation_spec: Composite) -> dict[str, int]:

@@ -347,3 +347,5 @@ def test_actor_without_previous_action_ignores_that_column_only():
         zeroed = td.clone()
         zeroed["joint_state"][..., PREV_ACTION_COLUMN] = 0.0
         torch.testing.assert_close(with_prev(zeroed)["loc"], loc)
+    with pytest.raises(ValueError, match="joint_state_dim=2"):
+        replace(SMALL, joint_state_dim=2, actor_previous_action=False)
