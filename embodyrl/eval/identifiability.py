@@ -131,10 +131,11 @@ def probe_accuracy(
         [torch.ones(n_train * positive.shape[1]), torch.zeros(n_train * negative.shape[1])]
     )
     mean, std = x.mean(0), x.std(0) + 1e-6
-    torch.manual_seed(seed)
-    net = nn.Sequential(
-        nn.Linear(x.shape[-1], 64), nn.ReLU(), nn.Linear(64, 64), nn.ReLU(), nn.Linear(64, 1)
-    )
+    with torch.random.fork_rng():  # seeded weights without touching the caller's RNG
+        torch.manual_seed(seed)
+        net = nn.Sequential(
+            nn.Linear(x.shape[-1], 64), nn.ReLU(), nn.Linear(64, 64), nn.ReLU(), nn.Linear(64, 1)
+        )
     opt = torch.optim.Adam(net.parameters(), lr=3e-3)
     for _ in range(iterations):
         idx = torch.randint(len(x), (min(1024, len(x)),), generator=g)

@@ -159,3 +159,13 @@ def test_physics_change_is_zero_only_where_no_trial_moved():
     moved = physics_change(body, ref)
     assert moved["max_joint_pos_change"] == pytest.approx(0.25)
     assert moved["trials_changed"] == pytest.approx(1 / 3)
+
+
+def test_probe_is_seeded_and_leaves_the_callers_rng_alone():
+    g = torch.Generator().manual_seed(1)
+    pos, neg = torch.randn(8, 5, 3, generator=g) + 1.0, torch.randn(8, 5, 3, generator=g)
+    torch.manual_seed(123)
+    before = torch.get_rng_state()
+    first = probe_accuracy(pos, neg, iterations=50, seed=4)
+    assert torch.equal(torch.get_rng_state(), before)
+    assert probe_accuracy(pos, neg, iterations=50, seed=4) == first

@@ -26,8 +26,8 @@ def policy():
     "override, message",
     [
         (
-            {"conditions": ["fr_leg_0.2"]},
-            r"eval.conditions=.*unknown condition or set 'fr_leg_0.2'",
+            {"conditions": ["fr_leg_0.7"]},
+            r"eval.conditions=.*unknown condition or set 'fr_leg_0.7'",
         ),
         ({"num_envs": 0}, r"eval.num_envs=0 is not allowed: use an integer >= 1"),
         ({"every": -1}, r"eval.every=-1 is not allowed: use an integer >= 0"),

@@ -68,8 +68,8 @@ def test_bad_conditions_are_clear_errors(spec, message):
 
 
 def test_unknown_names_and_conflicts_are_errors():
-    with pytest.raises(ValueError, match=r"unknown condition or set 'fr_leg_0.2'.*fr_leg_0.3"):
-        resolve_conditions(["fr_leg_0.2"])
+    with pytest.raises(ValueError, match=r"unknown condition or set 'fr_leg_0.7'.*fr_leg_0.3"):
+        resolve_conditions(["fr_leg_0.7"])
     other = {"name": "payload_5kg", "trunk_mass_offset": 4.0, "command": {"vx": 0.5}}
     with pytest.raises(ValueError, match="two different conditions are named 'payload_5kg'"):
         resolve_conditions(["payload_5kg", other])
