@@ -43,6 +43,7 @@ SETTINGS: tuple[str, ...] = (
     "ppo.lr",
     "ppo.lr_schedule",
     "ppo.entropy_coeff",
+    "model.actor_previous_action",
 )
 SCALES = "env.rewards.scales."
 
@@ -120,6 +121,15 @@ def _outcome(artifact: Path) -> tuple[dict[str, Any] | None, dict[str, Any] | No
     return criteria, _description_matters(evaluation.get("results") or {})
 
 
+def planned_iterations(config: Mapping[str, Any]) -> int | None:
+    """The iterations a run's ``total_frames`` asks for (None where the config lacks them)."""
+    try:
+        per_iteration = int(config["num_envs"]) * int(config["steps_per_env"])
+        return -(-int(config["total_frames"]) // per_iteration)
+    except (KeyError, TypeError, ValueError, ZeroDivisionError):
+        return None
+
+
 def run_rows(artifacts: Sequence[str | Path]) -> dict[str, Any]:
     """The runs table's data (JSON-ready) for the given artifact folders, in that order."""
     artifacts = [Path(a) for a in artifacts]
@@ -136,6 +146,7 @@ def run_rows(artifacts: Sequence[str | Path]) -> dict[str, Any]:
                 "init_from": card_lineage(artifact, state)[0].get("init_from"),
                 "settings": settings,
                 "iterations": c["iteration"],
+                "planned_iterations": planned_iterations(cfg),
                 "frames": c["frames"],
                 "wall_clock_min": round(c["wall_clock_s"] / 60, 1),
                 "resumes": c.get("resumes", 0),
@@ -152,8 +163,11 @@ def _value(value: Any) -> str:
     return f"{value:g}" if isinstance(value, float) else str(value)
 
 
-def _outcome_cell(criteria: Mapping[str, Any] | None) -> str:
+def _outcome_cell(criteria: Mapping[str, Any] | None, run: Mapping[str, Any]) -> str:
     if criteria is None:
+        planned = run.get("planned_iterations")
+        if planned is not None and run["iterations"] < planned:
+            return f"stopped at iteration {run['iterations']} of {planned}; not evaluated"
         return "not evaluated (no eval.json)"
     if criteria.get("validation_only"):
         return (
@@ -195,7 +209,7 @@ def runs_lines(data: Mapping[str, Any]) -> list[str]:
             str(r["iterations"]),
             f"{r['frames']:,}",
             f"{r['wall_clock_min']:.1f}",
-            _outcome_cell(r["criteria"]),
+            _outcome_cell(r["criteria"], r),
             _matters_cell(r["description_matters"]),
         ]
         for r in data["runs"]

@@ -130,3 +130,25 @@ def test_a_run_judged_on_the_validation_seed_only_says_what_its_selection_chose(
         "validation seed only: no test evaluation; its selection (selection.json) chose "
         "other_run@400" in runs_lines(run_rows([parent]))[2]
     )
+
+
+def test_a_run_stopped_before_its_planned_iterations_says_so(tmp_path):
+    config = {"run_name": "ppo_stopped", "total_frames": 4000, "num_envs": 10, "steps_per_env": 4}
+    stopped = fake_run(
+        tmp_path / "stopped",
+        {**config, "model": {"actor_previous_action": False}},
+        {"iteration": 37, "frames": 1480, "wall_clock_s": 60.0},
+        evaluated=False,
+    )
+    done = fake_run(
+        tmp_path / "done",
+        config,
+        {"iteration": 100, "frames": 4000, "wall_clock_s": 60.0},
+        evaluated=False,
+    )
+    data = run_rows([stopped, done])
+    assert [r["planned_iterations"] for r in data["runs"]] == [100, 100]
+    assert data["runs"][0]["settings"] == {"model.actor_previous_action": False}
+    lines = runs_lines(data)
+    assert "| stopped at iteration 37 of 100; not evaluated |" in lines[2]
+    assert "| not evaluated (no eval.json) |" in lines[3]
