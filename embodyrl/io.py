@@ -15,7 +15,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import BinaryIO
 
-__all__ = ["atomic_write", "file_sha256", "remove_stale_temps"]
+__all__ = ["atomic_write", "file_md5", "file_sha256", "remove_stale_temps"]
 
 TEMP_SUFFIX = ".tmp"
 
@@ -72,11 +72,20 @@ def remove_stale_temps(directory: str | os.PathLike) -> list[Path]:
     return stale
 
 
-def file_sha256(path: str | os.PathLike) -> str:
-    """Hex SHA-256 of a file, read in 1 MiB blocks (checkpoints and datasets name their base
-    policy and adapter by it)."""
-    digest = hashlib.sha256()
+def _file_digest(path: str | os.PathLike, digest) -> str:
     with Path(path).open("rb") as f:
         for block in iter(lambda: f.read(1 << 20), b""):
             digest.update(block)
     return digest.hexdigest()
+
+
+def file_sha256(path: str | os.PathLike) -> str:
+    """Hex SHA-256 of a file, read in 1 MiB blocks (checkpoints and datasets name their base
+    policy and adapter by it)."""
+    return _file_digest(path, hashlib.sha256())
+
+
+def file_md5(path: str | os.PathLike) -> str:
+    """Hex MD5 of a file, read in 1 MiB blocks (evaluation protocols name the checkpoint they
+    ran by it)."""
+    return _file_digest(path, hashlib.md5())

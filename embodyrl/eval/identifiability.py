@@ -25,13 +25,13 @@ radians, the truth, not the noisy observation) and in how many trials they diffe
 
 from __future__ import annotations
 
-import hashlib
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import torch
 from tensordict import TensorDict
+from tensordict.nn import TensorDictModuleBase
 from torch import nn
 
 from embodyrl import keys
@@ -40,6 +40,7 @@ from embodyrl.eval.conditions import DEFAULT_BAND, as_conditions
 from embodyrl.eval.descriptions import description_name, probe_policy
 from embodyrl.eval.metrics import mean_interval
 from embodyrl.eval.rollout import PROBE, run_trials
+from embodyrl.io import file_md5
 from embodyrl.modules.loading import load_policy
 from embodyrl.provenance import git_commit
 from embodyrl.tasks.condition_env import make_condition_env
@@ -153,8 +154,8 @@ def probe_accuracy(
 
 
 def rollout_observations(
-    policy,
-    conditions: Sequence[Condition],
+    policy: TensorDictModuleBase,
+    condition: Condition,
     *,
     trials: int,
     steps: int,
@@ -162,23 +163,18 @@ def rollout_observations(
     seed: int,
     env_cfg: Mapping[str, Any] | None,
     description: str,
-) -> dict[str, TensorDict]:
-    """Condition name -> the policy's ``joint_state`` [trials, steps - skip, J, 3] and
-    ``body_state``, and the true joint positions (``JOINT_POS``), after the first ``skip``
-    steps (the landing), every condition on its own env from ``seed`` (so each sees the same
-    starts, nuisance draws and noise)."""
-    out = {}
-    for cond in conditions:
-        env = make_condition_env(cond, trials, seed, env_cfg, DEFAULT_BAND)
-        try:
-            fed = probe_policy(policy, description, env_cfg)
-            rolled = run_trials(env, fed, steps, keep=(keys.JOINT_STATE, keys.BODY_STATE))
-        finally:
-            env.close()
-        out[cond.name] = rolled["steps"][:, skip:].select(
-            keys.JOINT_STATE, keys.BODY_STATE, JOINT_POS
-        )
-    return out
+) -> TensorDict:
+    """The policy's ``joint_state`` [trials, steps - skip, J, 3] and ``body_state``, and the
+    true joint positions (``JOINT_POS``), on ``condition`` after the first ``skip`` steps (the
+    landing); the env is built from ``seed``, so every condition sees the same starts, nuisance
+    draws and noise."""
+    env = make_condition_env(condition, trials, seed, env_cfg, DEFAULT_BAND)
+    try:
+        fed = probe_policy(policy, description, env_cfg)
+        rolled = run_trials(env, fed, steps, keep=(keys.JOINT_STATE, keys.BODY_STATE))
+    finally:
+        env.close()
+    return rolled["steps"][:, skip:].select(keys.JOINT_STATE, keys.BODY_STATE, JOINT_POS)
 
 
 def physics_change(body: torch.Tensor, reference: torch.Tensor) -> dict[str, float]:
@@ -228,17 +224,15 @@ def identifiability(
     name = description_name(description)
     observed = {}
     for cond in [ref, *conds]:
-        observed.update(
-            rollout_observations(
-                policy,
-                [cond],
-                trials=trials,
-                steps=steps,
-                skip=skip,
-                seed=seed,
-                env_cfg=state["config"].get("env"),
-                description=name,
-            )
+        observed[cond.name] = rollout_observations(
+            policy,
+            cond,
+            trials=trials,
+            steps=steps,
+            skip=skip,
+            seed=seed,
+            env_cfg=state["config"].get("env"),
+            description=name,
         )
         if tick is not None:
             tick(f"rollout {cond.name}")
@@ -266,7 +260,7 @@ def identifiability(
             tick(f"classify {cond.name}")
     protocol = {
         "checkpoint": str(checkpoint),
-        "checkpoint_md5": hashlib.md5(path.read_bytes()).hexdigest(),
+        "checkpoint_md5": file_md5(path),
         "description": name,
         "reference": ref.name,
         "trials": trials,

@@ -11,7 +11,6 @@ the selected checkpoint.
 
 from __future__ import annotations
 
-import hashlib
 import json
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -21,7 +20,7 @@ from embodyrl.checkpoint import load_checkpoint
 from embodyrl.eval.conditions import as_conditions, check_criteria, evaluate_conditions
 from embodyrl.eval.descriptions import NOMINAL, TRUE
 from embodyrl.eval.metrics import FailureRule
-from embodyrl.io import atomic_write
+from embodyrl.io import atomic_write, file_md5
 from embodyrl.modules.loading import load_policy
 from embodyrl.tasks.band import EvaluationBand
 
@@ -77,7 +76,7 @@ def evaluate_candidate(
     ``hard``) and write it to ``out_file``; a file already there from the same checkpoint and
     protocol is read back instead (a killed selection resumes)."""
     out_file = Path(out_file)
-    md5 = hashlib.md5(Path(checkpoint).read_bytes()).hexdigest()
+    md5 = file_md5(checkpoint)
     protocol = {**protocol, "checkpoint": str(checkpoint), "checkpoint_md5": md5}
     if out_file.is_file():
         done = json.loads(out_file.read_text())

@@ -16,7 +16,6 @@ to embodiment fields (:func:`~embodyrl.embodiment.terms.fields_from_terms`, the 
 
 from __future__ import annotations
 
-import hashlib
 from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
@@ -31,6 +30,7 @@ from embodyrl.config_utils import dataclass_from_dict
 from embodyrl.embodiment.terms import JOINTS_PER_LEG, LEG_NAMES, fields_from_terms, fixed_tensor
 from embodyrl.envs import Go2Env, Go2EnvConfig
 from embodyrl.eval.rollout import run_trials
+from embodyrl.io import file_md5
 from embodyrl.modules.loading import load_policy
 from embodyrl.provenance import git_commit
 from embodyrl.tasks.factory import make_env
@@ -269,7 +269,7 @@ def checkpoint_sensitivity(
     out = description_sensitivity(policy, samples, env_cfg=env_cfg, seed=seed)
     protocol = {
         "checkpoint": str(checkpoint),
-        "checkpoint_md5": hashlib.md5(path.read_bytes()).hexdigest(),
+        "checkpoint_md5": file_md5(path),
         "seed": seed,
         "states": samples.numel(),
         "envs": num_envs,

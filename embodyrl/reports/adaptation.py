@@ -29,12 +29,12 @@ adapter's return interval entirely below No Adaptation's is a violation, in any 
 
 from __future__ import annotations
 
-import hashlib
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 from embodyrl.eval.descriptions import ADAPTABLE, ADAPTIVE, LABELS, NOMINAL, TRUE
+from embodyrl.io import file_md5
 from embodyrl.reports.tables import markdown_table, survival_cell
 
 MEAN_SHARE_TARGET = 0.8
@@ -91,7 +91,7 @@ def label_of(key: str) -> str:
 
 
 def _file_info(path: str | Path) -> dict[str, str]:
-    return {"path": str(path), "md5": hashlib.md5(Path(path).read_bytes()).hexdigest()}
+    return {"path": str(path), "md5": file_md5(path)}
 
 
 def _check_same_trials(label: str, base: Mapping[str, Any], other: Mapping[str, Any]) -> None:

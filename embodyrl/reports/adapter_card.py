@@ -11,7 +11,6 @@ adds the closed-loop table. Every number comes from those files.
 
 from __future__ import annotations
 
-import hashlib
 import json
 import shutil
 from collections.abc import Mapping
@@ -25,7 +24,7 @@ from embodyrl.data.dataset import CARD
 from embodyrl.data.union import dataset_paths, summed_counts
 from embodyrl.eval.descriptions import ADAPTIVE
 from embodyrl.eval.plots import plot_learning_curves, read_metrics_csv
-from embodyrl.io import atomic_write, file_sha256
+from embodyrl.io import atomic_write, file_md5, file_sha256
 from embodyrl.modules.adapters import AdapterConfig, load_adapter, saved_config
 from embodyrl.provenance import git_commit
 from embodyrl.reports.model_card import evaluation_lines
@@ -205,7 +204,7 @@ def _eval_lines(out: Path, evaluation: Mapping[str, Any]) -> list[str]:
     if not any(ADAPTIVE in rows for rows in results.values()):
         return ["## Closed-loop evaluation", "", f"`{EVAL}` holds no adaptive row: not shown.", ""]
     adapter = (evaluation.get("protocol") or {}).get("adapter") or {}
-    md5 = hashlib.md5((out / ADAPTER).read_bytes()).hexdigest()
+    md5 = file_md5(out / ADAPTER)
     same = adapter.get("checkpoint_md5") == md5
     which = (
         f"evaluated adapter `{adapter.get('checkpoint', '?')}` (md5 "
