@@ -42,7 +42,12 @@ from embodyrl.envs.description import (
     TORQUE_SCALE,
     VELOCITY_SCALE,
 )
-from embodyrl.keys import BODY_DESCRIPTION, EST_BODY_DESCRIPTION, EST_JOINT_PARAMS, JOINT_DESCRIPTION
+from embodyrl.keys import (
+    BODY_DESCRIPTION,
+    EST_BODY_DESCRIPTION,
+    EST_JOINT_PARAMS,
+    JOINT_DESCRIPTION,
+)
 from embodyrl.robots.go2 import constants as go2
 from embodyrl.tasks.band import EvaluationBand
 from embodyrl.tasks.condition_env import make_condition_env

@@ -20,7 +20,6 @@ from embodyrl.eval.adaptive_env import (
 from embodyrl.eval.rollout import base_go2
 from embodyrl.keys import EST_BODY_DESCRIPTION, EST_JOINT_PARAMS, HISTORY
 from embodyrl.robots.go2 import constants as go2
-
 from tests.eval.test_adaptive_eval import POLICY, TINY, tiny_adapter
 
 
