@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
+import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 from embodyrl.envs.checks import check_bool, check_count, check_number
 from embodyrl.robots.go2 import constants as go2
+from embodyrl.sim.factory import BACKENDS
+
+_WARP_DEVICE = re.compile(r"cpu|cuda(:\d+)?")
 
 #: Largest command component accepted (m/s or rad/s): far beyond what a Go2 can follow.
 MAX_COMMAND = 5.0
@@ -185,6 +189,10 @@ class Go2EnvConfig:
     # True: the critic's privileged observation also carries the world-frame heading drift
     # (sin e, 1 - cos e), so the value of a drifting state is observable to it.
     privileged_heading: bool = False
+    # Simulator (docs/gpu.md): "mujoco_cpu" (MuJoCo's C engine) or "warp" (MuJoCo Warp, which
+    # runs on warp_device: "cpu", "cuda" or "cuda:K").
+    backend: str = "mujoco_cpu"
+    warp_device: str = "cpu"
     commands: CommandConfig = field(default_factory=CommandConfig)
     rewards: RewardConfig = field(default_factory=RewardConfig)
     obs_scales: ObservationScales = field(default_factory=ObservationScales)
@@ -205,6 +213,13 @@ class Go2EnvConfig:
         check_number("init_height_clearance", self.init_height_clearance, 0.0, 0.5)
         check_bool("clamp_targets_to_joint_range", self.clamp_targets_to_joint_range)
         check_bool("privileged_heading", self.privileged_heading)
+        if self.backend not in BACKENDS:
+            raise ValueError(f"backend={self.backend!r} is unknown; allowed: {sorted(BACKENDS)}")
+        if not isinstance(self.warp_device, str) or not _WARP_DEVICE.fullmatch(self.warp_device):
+            raise ValueError(
+                f"warp_device={self.warp_device!r} is not a Warp device; allowed: 'cpu', "
+                "'cuda' or 'cuda:K' (K a GPU index)"
+            )
         if self.terminate_above_joint_speed is not None:
             check_number(
                 "terminate_above_joint_speed", self.terminate_above_joint_speed, 0.0, low_open=True

@@ -37,7 +37,8 @@ from embodyrl.envs.rewards import (
 )
 from embodyrl.robots.go2 import build_model
 from embodyrl.robots.go2 import constants as go2
-from embodyrl.sim import MujocoCpuBackend, SimBackend
+from embodyrl.sim import SimBackend
+from embodyrl.sim.factory import make_backend
 
 _GRAVITY_DIR = torch.tensor([0.0, 0.0, -1.0])
 
@@ -56,8 +57,9 @@ class Go2Env(EnvStateMixin, EnvBase):
         num_envs: batch size N.
         seed: seed of the env's generator (commands, resets, sensor noise); ``None`` draws one.
         cfg: task configuration (defaults: :class:`Go2EnvConfig`).
-        backend: a ready simulator backend; by default a :class:`MujocoCpuBackend` over
-            per-env copies of :func:`embodyrl.robots.go2.build_model`.
+        backend: a ready simulator backend; by default the one ``cfg.backend`` names
+            (:func:`embodyrl.sim.factory.make_backend`) over
+            :func:`embodyrl.robots.go2.build_model`.
         nthread: worker threads of the default backend (default: all cores).
 
     Every method taking ``env_ids`` accepts int indices (list, ndarray, tensor), a bool mask
@@ -86,7 +88,15 @@ class Go2Env(EnvStateMixin, EnvBase):
         check_reward_config(cfg.rewards)
         self.num_envs = num_envs
         model = build_model()
-        self.sim = backend or MujocoCpuBackend(model, num_envs, cfg.n_substeps, nthread=nthread)
+        self.sim = backend or make_backend(
+            cfg.backend,
+            model,
+            num_envs,
+            cfg.n_substeps,
+            nthread=nthread,
+            warp_device=cfg.warp_device,
+            torch_device=self.device,
+        )
         self.dt = float(model.opt.timestep) * cfg.n_substeps
         self.commands = CommandSampler(cfg.commands)
         self._structure = joint_structure(model)
