@@ -12,6 +12,11 @@ description (the paper's *No Adaptation*), on the same trials, logged as
 ``eval/no_adaptation/<metric>`` and ``eval/<condition>/no_adaptation/<metric>``: the curves
 then show the Oracle - No Adaptation gap, i.e. how much the policy uses its description.
 The default ``[true]`` evaluates the Oracle only.
+
+``criteria: <condition set>`` also evaluates that set's conditions and checks its criteria
+(:func:`embodyrl.tasks.criteria.set_criteria`, e.g. the walking criteria of
+``nominal_commands``) on the Oracle: ``eval/criteria_met`` is 1.0 when all pass, and
+``eval/criteria_passed`` counts those that do (the trainer's ``stop_at_criteria`` reads them).
 """
 
 from __future__ import annotations
@@ -24,11 +29,12 @@ import numpy as np
 from tensordict.nn import TensorDictModuleBase
 
 from embodyrl.config_utils import to_plain
-from embodyrl.eval.conditions import DEFAULT_BAND, evaluate_conditions
+from embodyrl.eval.conditions import DEFAULT_BAND, check_criteria, evaluate_conditions, parse_rule
 from embodyrl.eval.descriptions import NOMINAL, TRUE
 from embodyrl.eval.video import playback_fps, record_episode
 from embodyrl.tasks.condition_env import make_condition_env
 from embodyrl.tasks.conditions import Condition, resolve_conditions
+from embodyrl.tasks.criteria import set_criteria
 
 #: The ``eval:`` keys and their defaults.
 DEFAULTS: dict[str, Any] = {
@@ -40,8 +46,10 @@ DEFAULTS: dict[str, Any] = {
     "video_condition": None,
     "video_steps": 250,
     "descriptions": [True],
+    "criteria": None,
 }
 BASELINE = "nominal"  # the condition logged without a prefix: intact robot, random commands
+CRITERIA_MET = "eval/criteria_met"  # 1.0 when every criterion of eval.criteria passes
 
 #: Description probe -> the metric-name segment after the condition ("" for the Oracle).
 PROBE_SEGMENTS = {TRUE: "", NOMINAL: "no_adaptation/"}
@@ -92,7 +100,11 @@ class PeriodicEvaluator:
             raise ValueError(f"eval.video={cfg['video']!r} is not allowed: use true or false")
         self.video = cfg["video"]
         self.descriptions = _descriptions(cfg["descriptions"])
-        self.conditions = self._resolve("conditions", [BASELINE, *(cfg["conditions"] or [])])
+        self.criteria = self._criteria(cfg["criteria"])
+        extra = [cfg["criteria"]] if self.criteria else []
+        self.conditions = self._resolve(
+            "conditions", [BASELINE, *(cfg["conditions"] or []), *extra]
+        )
         video_condition = cfg["video_condition"] or BASELINE
         self.video_condition = self._resolve("video_condition", [video_condition])[0]
         self.env_cfg = to_plain(env_cfg)
@@ -104,6 +116,19 @@ class PeriodicEvaluator:
             return resolve_conditions(entries)
         except ValueError as e:
             raise ValueError(f"eval.{key}={entries!r} is not allowed: {e}") from None
+
+    @staticmethod
+    def _criteria(name: Any) -> dict[str, dict[str, Any]]:
+        if name is None:
+            return {}
+        try:
+            criteria = set_criteria(name)
+            for cond, rules in criteria.items():
+                for metric, rule in rules.items():
+                    parse_rule(f"{cond}.{metric}", rule)
+        except ValueError as e:
+            raise ValueError(f"eval.criteria={name!r} is not allowed: {e}") from None
+        return criteria
 
     def due(self, iteration: int) -> bool:
         """Whether ``iteration`` is an evaluation iteration."""
@@ -131,6 +156,11 @@ class PeriodicEvaluator:
                 for key, value in summary.items():
                     if value is not None:
                         metrics[prefix + key] = float(value)
+        if self.criteria:
+            verdicts = check_criteria(results, self.criteria)
+            passed = sum(v["passed"] for v in verdicts.values())
+            metrics["eval/criteria_passed"] = float(passed)
+            metrics[CRITERIA_MET] = float(passed == len(verdicts))
         return metrics, self._videos(policy, iteration)
 
     def _videos(self, policy: TensorDictModuleBase, iteration: int) -> Videos:
@@ -147,4 +177,4 @@ class PeriodicEvaluator:
         return {"eval_video": (frames, playback_fps(env, every=2))}
 
 
-__all__ = ["DEFAULTS", "PROBE_SEGMENTS", "PeriodicEvaluator"]
+__all__ = ["CRITERIA_MET", "DEFAULTS", "PROBE_SEGMENTS", "PeriodicEvaluator"]

@@ -72,7 +72,9 @@ class UniqueRows:
     def expand(self, y: torch.Tensor) -> torch.Tensor:
         """``[U, ...] -> [*leading, ...]``: each original row gets its distinct row's result."""
         if self.inverse is not None:
-            y = y[self.inverse]
+            # index_select, not y[inverse]: its backward (index_add) is 2-7x faster on CPU
+            # than advanced indexing's (index_put with accumulate).
+            y = y.index_select(0, self.inverse)
         return y.reshape(*self.leading, *y.shape[1:])
 
 
