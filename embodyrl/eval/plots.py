@@ -16,14 +16,90 @@ from pathlib import Path
 import numpy as np
 
 __all__ = [
+    "AXES",
     "EVAL_PANELS",
+    "axis_style",
     "eval_conditions",
     "figure_grid",
     "plot_eval_curves",
     "plot_learning_curves",
     "read_metrics_csv",
     "save_figure",
+    "style_axis",
 ]
+
+#: How each metric is drawn: ``(label with unit, fixed y range or None, reference lines)``,
+#: a reference line being ``(y, label)``. Matched on the key's last ``/`` part, so
+#: ``eval/fr_leg_0.3/survival`` and ``eval/survival`` share one style.
+AXES: dict[str, tuple[str, tuple[float, float] | None, tuple[tuple[float, str], ...]]] = {
+    "survival": ("survival (fraction of trials)", (0.0, 1.05), ()),
+    "termination_rate": ("terminations per step", None, ()),
+    "tracking_xy": ("xy tracking reward (0 to 1)", (0.0, 1.05), ()),
+    "return": ("episode return", None, ()),
+    "episode_return": ("episode return", None, ()),
+    "episode_length": ("episode length (steps)", None, ()),
+    "distance_m": ("distance (m)", None, ()),
+    "progress_speed": ("progress speed (m/s)", None, ()),
+    "forward_speed": ("forward speed (m/s)", None, ()),
+    "heading_deviation_rad": ("heading deviation (rad)", None, ()),
+    "joint_speed_max": ("max joint speed (rad/s)", None, ((15.0, "failure rule: 15 rad/s"),)),
+    "max_joint_speed": ("max joint speed (rad/s)", None, ((15.0, "failure rule: 15 rad/s"),)),
+    "rmse_all_norm": (
+        "RMSE / mean predictor's",
+        (0.0, 1.2),
+        ((1.0, "mean predictor (1.0)"),),
+    ),
+    "frames": ("frames (env steps)", None, ()),
+    "lineage_frames": ("frames over the lineage (env steps)", None, ()),
+    "wall_clock_s": ("wall-clock (s)", None, ()),
+    "lineage_wall_clock_s": ("wall-clock over the lineage (s)", None, ()),
+    "step": ("iteration", None, ()),
+    "lineage_step": ("step over the lineage", None, ()),
+    "lr": ("learning rate", None, ()),
+}
+#: The smallest y span a free axis shows, as a fraction of the data's magnitude (so noise of
+#: +-0.005 around 0.9 does not fill the panel and read as a trend) and absolutely.
+MIN_SPAN_FRACTION, MIN_SPAN = 0.1, 1e-3
+
+
+def axis_style(key: str) -> tuple[str, tuple[float, float] | None, tuple[tuple[float, str], ...]]:
+    """:data:`AXES`' entry for ``key`` (its last ``/`` part); unknown keys keep their name."""
+    return AXES.get(key.split("/")[-1], (key, None, ()))
+
+
+def style_axis(ax, key: str, values: np.ndarray | None = None) -> None:
+    """Label ``ax``'s y axis with ``key``'s unit, fix its range (or widen a free one to the
+    minimum span) and draw its reference lines."""
+    label, fixed, lines = axis_style(key)
+    ax.set_ylabel(label)
+    for y, text in lines:
+        ax.axhline(y, color="k", ls=":", lw=1.0)
+        ax.annotate(text, (0.01, y), xycoords=("axes fraction", "data"), fontsize="x-small",
+                    va="bottom")  # fmt: skip
+    if fixed is not None:
+        ax.set_ylim(*fixed)
+        return
+    finite = values[np.isfinite(values)] if values is not None else np.array([])
+    if finite.size:
+        low, high = float(finite.min()), float(finite.max())
+        low, high = min([low, *(y for y, _ in lines)]), max([high, *(y for y, _ in lines)])
+        span = max(MIN_SPAN, MIN_SPAN_FRACTION * max(abs(low), abs(high)))
+        if high - low < span:
+            mid = 0.5 * (low + high)
+            ax.set_ylim(mid - span / 2, mid + span / 2)
+
+
+def _mark_stages(ax, x: np.ndarray, stage: np.ndarray | None) -> None:
+    """Dashed vertical lines where ``stage`` (a lineage CSV's ``stage_index``) changes."""
+    if stage is None:
+        return
+    ok = np.isfinite(x) & np.isfinite(stage)
+    order = np.argsort(x[ok], kind="stable")
+    xs, st = x[ok][order], stage[ok][order]
+    for i in np.flatnonzero(np.diff(st) != 0):
+        ax.axvline(xs[i + 1], color="grey", ls="--", lw=0.8)
+        ax.annotate(f"stage {int(st[i + 1])}", (xs[i + 1], 1.0), xycoords=("data", "axes fraction"),
+                    fontsize="x-small", rotation=90, va="top", ha="right")  # fmt: skip
 
 
 def _float(s: str | None) -> float:
@@ -118,10 +194,14 @@ def plot_learning_curves(
             if not _plot_xy(ax, x_data[x_key], y, lw=1.2):
                 ax.text(0.5, 0.5, "no data", ha="center", va="center", transform=ax.transAxes)
             ax.grid(True, alpha=0.3)
+            style_axis(ax, y_key, y)
+            _mark_stages(ax, x_data[x_key], data.get("stage_index"))
             if i == len(ys) - 1:
-                ax.set_xlabel(x_key)
+                ax.set_xlabel(axis_style(x_key)[0])
             if j == 0:
-                ax.set_ylabel(y_key)
+                ax.set_title(y_key, fontsize="small", loc="left")
+            else:
+                ax.set_ylabel("")
     return save_figure(fig, out_png, title)
 
 
@@ -158,9 +238,11 @@ def eval_conditions(columns: Sequence[str]) -> dict[str, dict[str, dict[str, str
 def plot_eval_curves(
     csv_path: str | os.PathLike, out_png: str | os.PathLike, title: str | None = None
 ) -> Path | None:
-    """Plot the periodic evaluation per condition against ``frames`` into ``out_png``: one
-    panel per :data:`EVAL_PANELS` metric the CSV logs, one line per condition (the nominal
-    baseline ``eval/<metric>`` included), the No Adaptation probe dashed in the same colour.
+    """Plot the periodic evaluation against ``frames`` into ``out_png``: one row per
+    condition (the nominal baseline ``eval/<metric>`` first), one panel per
+    :data:`EVAL_PANELS` metric the CSV logs, the Oracle solid and No Adaptation dashed; every
+    axis with its unit, fixed ranges where a metric has them (survival 0-1) and the failure
+    rule's 15 rad/s line on joint speed.
 
     Returns the PNG's path, or None (nothing written) when the CSV has no
     ``eval/<condition>/`` columns.
@@ -178,23 +260,25 @@ def plot_eval_curves(
         next(m for m in panel if m in logged) for panel in EVAL_PANELS if logged & set(panel)
     ]
     x = _fill_x_by_step(data, data["frames"])
-    fig, axes = figure_grid(1, len(metrics), width=4.0, height=3.2)
-    for ax, metric in zip(axes[0], metrics, strict=True):
-        for i, (cond, probes) in enumerate(conditions.items()):
+    fig, axes = figure_grid(len(conditions), len(metrics), width=3.4, height=2.0)
+    for row, (cond, probes) in enumerate(conditions.items()):
+        for ax, metric in zip(axes[row], metrics, strict=True):
+            shown = []
             for probe, style in (("oracle", "-"), (NO_ADAPTATION, "--")):
                 col = probes.get(probe, {}).get(metric)
-                label = cond if probe == "oracle" else None
                 if col is not None:
-                    _plot_xy(ax, x, data[col], color=f"C{i % 10}", ls=style, lw=1.2, label=label)
-        ax.set_title(metric)
-        ax.set_xlabel("frames")
-        ax.grid(True, alpha=0.3)
+                    label = "Oracle" if probe == "oracle" else "No Adaptation"
+                    _plot_xy(ax, x, data[col], color="C0" if probe == "oracle" else "C1",
+                             ls=style, lw=1.2, label=label)  # fmt: skip
+                    shown.append(data[col])
+            style_axis(ax, metric, np.concatenate(shown) if shown else None)
+            ax.grid(True, alpha=0.3)
+            if row == 0:
+                ax.set_title(axis_style(metric)[0], fontsize="small")
+            ax.set_ylabel(cond if ax is axes[row][0] else "", fontsize="small")
+            if row == len(conditions) - 1:
+                ax.set_xlabel("frames (env steps)")
     handles, labels = axes[0][0].get_legend_handles_labels()
-    if any(NO_ADAPTATION in p for p in conditions.values()):
-        from matplotlib.lines import Line2D
-
-        handles.append(Line2D([], [], color="grey", ls="--"))
-        labels.append("dashed: No Adaptation")
     fig.legend(handles, labels, loc="outside right upper", fontsize="small")
     return save_figure(fig, out_png, title)
 

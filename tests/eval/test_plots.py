@@ -105,3 +105,62 @@ def test_no_eval_curves_without_condition_columns(tmp_path):
     assert plot_eval_curves(baseline_only, tmp_path / "a.png") is None
     assert plot_eval_curves(make_csv(tmp_path), tmp_path / "b.png") is None
     assert not (tmp_path / "a.png").exists() and not (tmp_path / "b.png").exists()
+
+
+def _axes():
+    from embodyrl.eval.plots import figure_grid
+
+    return figure_grid(1, 1)[1][0][0]
+
+
+def test_axes_carry_units_fixed_ranges_and_reference_lines():
+    import numpy as np
+
+    from embodyrl.eval.plots import style_axis
+
+    ax = _axes()
+    style_axis(ax, "eval/fr_leg_0.3/survival", np.array([0.98, 0.99]))
+    assert ax.get_ylabel() == "survival (fraction of trials)" and ax.get_ylim() == (0.0, 1.05)
+    ax = _axes()
+    style_axis(ax, "eval/joint_speed_max", np.array([9.0, 10.0]))
+    assert [line.get_ydata()[0] for line in ax.get_lines()] == [15.0]
+    assert ax.get_ylabel() == "max joint speed (rad/s)"
+    ax = _axes()
+    style_axis(ax, "val/rmse_all_norm", np.array([0.5]))
+    assert [line.get_ydata()[0] for line in ax.get_lines()] == [1.0]
+
+
+def test_a_free_axis_never_zooms_into_noise():
+    import numpy as np
+
+    from embodyrl.eval.plots import style_axis
+
+    ax = _axes()
+    ax.plot([0, 1], [0.9, 0.905])
+    style_axis(ax, "train/something", np.array([0.9, 0.905]))
+    low, high = ax.get_ylim()
+    assert high - low == pytest.approx(0.1 * 0.905)  # 10 % of the magnitude, not 0.005
+    assert low < 0.9 and high > 0.905
+
+
+def test_lineage_curves_mark_every_stage_boundary(tmp_path):
+    csv_path = tmp_path / "lineage.csv"
+    rows = ["stage_index,lineage_frames,train/episode_return"]
+    rows += [f"{i // 4},{100 * i},{i}" for i in range(12)]  # stages 0, 1, 2
+    csv_path.write_text("\n".join(rows) + "\n")
+    from embodyrl.eval import plots as p
+
+    marked = []
+    original = p._mark_stages
+
+    def spy(ax, x, stage):
+        original(ax, x, stage)
+        marked.append([line.get_xdata()[0] for line in ax.get_lines() if line.get_ls() == "--"])
+
+    p._mark_stages = spy
+    try:
+        plot_learning_curves(csv_path, tmp_path / "c.png", ("train/episode_return",),
+                             ("lineage_frames",))  # fmt: skip
+    finally:
+        p._mark_stages = original
+    assert marked == [[400.0, 800.0]]
