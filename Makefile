@@ -4,9 +4,11 @@ VENV ?= .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-# `make train` trains on the recipe defaults for a bounded time (resumable); pass your own
-# recipe overrides instead, e.g. `make train ARGS="preset=nominal"`.
-ARGS ?= max_minutes=15
+# `make train` trains the nominal Go2 (preset=nominal) until it meets the walking criteria
+# (configs/conditions/nominal_commands.yaml) or its 15-minute cap binds, and says which
+# (resumable). Recipe overrides go in ARGS and keep both stops, e.g. `make train
+# ARGS="seed=1"`; another preset: `make train ARGS="preset=embodiment"`.
+ARGS ?=
 
 .PHONY: install train test lint bench clean
 
@@ -21,7 +23,7 @@ $(STAMP): pyproject.toml
 install: $(STAMP)
 
 train: $(STAMP)
-	$(BIN)/python recipes/ppo_urma.py $(ARGS)
+	$(BIN)/python recipes/ppo_urma.py preset=nominal $(ARGS)
 
 test: $(STAMP)
 	$(BIN)/ruff check embodyrl recipes tests benchmarks
