@@ -4,7 +4,8 @@ and the learner step time with and without bfloat16 autocast, all measured in on
     python benchmarks/ppo_throughput.py [--iterations 3] [overrides ...]
 
 Overrides use the recipe's Hydra syntax (e.g. ``num_envs=512 ppo.epochs=3``), so the numbers
-describe exactly the configuration the recipe trains with. Target: ratio >= 0.5.
+describe exactly the configuration the recipe trains with; the default is ``preset=nominal``,
+what ``make train`` runs (``preset=smoke`` etc. replace it). Target: ratio >= 0.5.
 """
 
 from __future__ import annotations
@@ -67,7 +68,7 @@ def main() -> None:
     parser.add_argument("--iterations", type=int, default=3)
     parser.add_argument("overrides", nargs="*")
     args = parser.parse_args()
-    overrides = ["logging.wandb_mode=disabled", "eval.every=0", *args.overrides]
+    overrides = ["preset=nominal", "logging.wandb_mode=disabled", "eval.every=0", *args.overrides]
     with initialize_config_dir(CONFIG_DIR, version_base="1.3"):
         cfg = compose("ppo_urma", overrides=overrides)
     with tempfile.TemporaryDirectory() as run_dir:
@@ -89,6 +90,10 @@ def main() -> None:
     print(f"collect frames/s         {collect_fps:10.0f}")
     print(f"PPO end-to-end frames/s  {e2e_fps:10.0f}")
     print(f"ratio (PPO / env-only)   {e2e_fps / env_fps:10.2f}")
+    print(
+        f"per iteration: collect {frames / collect_fps:.2f} s, learn {learn_s:.2f} s "
+        f"({learn_s / (frames / collect_fps + learn_s):.0%} of the loop)"
+    )
     print(
         f"learner step ({frames} frames): float32 {fp32_s:.2f} s, bf16 autocast {bf16_s:.2f} s, "
         f"bf16 speed-up {fp32_s / bf16_s:.2f}x"

@@ -12,7 +12,9 @@ run_name: ppo_urma
 num_envs: 1024
 steps_per_env: 24           # frames per iteration = num_envs * steps_per_env
 total_frames: 30_000_000
-max_minutes: null           # stop (and checkpoint) after this much wall-clock
+max_minutes: 15             # stop (and checkpoint) after this much wall-clock, all sessions
+                            # (null: no cap); the bar and its ETA follow whichever limit binds
+stop_at_criteria: false     # also stop at the first evaluation that meets eval.criteria
 threads: null               # torch threads (default: all cores)
 resume: null                # path to a checkpoint to continue from (same run, same logs)
 init_from: null             # path to a checkpoint whose actor/critic start a new run
@@ -52,6 +54,8 @@ eval:
   video: false              # log a GIF of one eval episode (headless MuJoCo rendering)
   video_condition: null     # which eval env it shows (null: nominal)
   video_steps: 250          # control steps (5 s), rendered every 2nd step
+  criteria: null            # a condition set whose criteria each evaluation checks (and evaluates
+                            # its conditions), e.g. nominal_commands: the walking criteria
 
 checkpoint:
   every: 10                 # iterations between checkpoints (also one before the first, one at the end)

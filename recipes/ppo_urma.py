@@ -23,6 +23,7 @@ from omegaconf import DictConfig, OmegaConf
 from embodyrl.checkpoint import load_checkpoint
 from embodyrl.config_utils import to_plain
 from embodyrl.eval.periodic import PeriodicEvaluator
+from embodyrl.training.next_steps import finish_message
 from embodyrl.training.ppo import PPOTrainer
 from embodyrl.training.resume import config_for_resume, run_dir_for_resume
 
@@ -57,6 +58,11 @@ def main(cfg: DictConfig) -> None:
     trainer = PPOTrainer(cfg, run_dir, evaluator)
     metrics = trainer.train()
     print(f"run dir: {run_dir}")
+    if trainer.stop_reason() is not None:  # a limit ended it: what to run next
+        criteria = (cfg["eval"] or {}).get("criteria")
+        latest = trainer.checkpoints.dir / "latest.pt"
+        reason, stop_at = trainer.stop_reason(), cfg["stop_at_criteria"]
+        print(finish_message(latest, reason, trainer.counters, criteria, stop_at))
     for key in sorted(k for k in metrics if k.startswith(("eval/", "train/"))):
         print(f"{key}: {metrics[key]:.4f}")
 

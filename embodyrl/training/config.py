@@ -183,8 +183,11 @@ class TrainConfig:
     """control steps per env per iteration (frames per iteration = num_envs * this)"""
     total_frames: int = 30_000_000
     """stop after this many frames"""
-    max_minutes: float | None = None
-    """also stop (and checkpoint) after this much wall clock (null: no limit)"""
+    max_minutes: float | None = 15.0
+    """also stop (and checkpoint) after this much wall clock, all sessions (null: no limit)"""
+    stop_at_criteria: bool = False
+    """also stop at the first evaluation that meets eval.criteria (the evaluator's
+    ``eval/criteria_met``), e.g. the walking criteria"""
     threads: int | None = None
     """torch threads (null: torch's default)"""
     resume: str | None = None
@@ -215,6 +218,15 @@ class TrainConfig:
         check_int("total_frames", self.total_frames, 1)
         check_float("max_minutes", self.max_minutes, 0.0, low_open=True, optional=True)
         check_int("threads", self.threads, 1, optional=True)
+        if not isinstance(self.stop_at_criteria, bool):
+            _fail("stop_at_criteria", self.stop_at_criteria, "true or false")
+        if self.stop_at_criteria and not (self.eval or {}).get("criteria"):
+            _fail(
+                "stop_at_criteria",
+                self.stop_at_criteria,
+                "false unless eval.criteria names a condition set with criteria "
+                "(e.g. eval.criteria=nominal_commands, the walking criteria)",
+            )
         if self.resume and self.init_from:
             _fail(
                 "init_from",

@@ -36,15 +36,23 @@ from embodyrl.training.config import TrainConfig
 from embodyrl.training.interrupts import Interrupts
 from embodyrl.training.lr_schedule import LearningRateSchedule
 from embodyrl.training.metrics import BlowupMonitor, batch_metrics
+from embodyrl.training.progress import RunProgress
 from embodyrl.training.resume import check_resume_config
 from embodyrl.training.run_state import RunState
 
-__all__ = ["LOSS_KEYS", "Evaluator", "PPOTrainer"]
+__all__ = ["CRITERIA_MET", "LOSS_KEYS", "STOP_REASONS", "Evaluator", "PPOTrainer"]
 
 LOSS_KEYS = ("loss_objective", "loss_critic", "loss_entropy")
 Videos = dict[str, tuple[np.ndarray, int]]
 Evaluator = Callable[[Any, int], tuple[dict[str, float], Videos]]
 """``evaluator(policy, iteration) -> (metrics, {name: (frames [T,H,W,3] uint8, fps)})``."""
+CRITERIA_MET = "eval/criteria_met"
+"""The evaluator's metric that is 1.0 when its criteria pass (``stop_at_criteria``)."""
+STOP_REASONS = {
+    "criteria": "met its stop criteria (eval.criteria)",
+    "time": "reached its time cap (max_minutes)",
+    "frames": "reached total_frames",
+}
 
 
 class PPOTrainer:
@@ -149,11 +157,26 @@ class PPOTrainer:
         return self.checkpoints.save(self.state.state_dict(), self.counters["iteration"])
 
     def finished(self) -> bool:
-        """``total_frames`` reached, or ``max_minutes`` of wall clock (all sessions) spent."""
+        """``total_frames`` reached, ``max_minutes`` of wall clock (all sessions) spent, or
+        (with ``stop_at_criteria``) the criteria met: see :meth:`stop_reason`."""
+        return self.stop_reason() is not None
+
+    def stop_reason(self) -> str | None:
+        """Why the run is finished, a key of :data:`STOP_REASONS`, or ``None``."""
         budget, c = self.cfg.max_minutes, self.counters
-        return c["frames"] >= self.cfg.total_frames or (
-            budget is not None and c["wall_clock_s"] >= 60.0 * budget
-        )
+        if self.cfg.stop_at_criteria and c.get("criteria_met") is not None:
+            return "criteria"
+        if c["frames"] >= self.cfg.total_frames:
+            return "frames"
+        if budget is not None and c["wall_clock_s"] >= 60.0 * budget:
+            return "time"
+        return None
+
+    def _note_criteria(self, metrics: dict[str, float]) -> None:
+        """Record the first iteration whose evaluation met the criteria (frames, minutes)."""
+        c = self.counters
+        if metrics.get(CRITERIA_MET) == 1.0 and c.get("criteria_met") is None:
+            c["criteria_met"] = {k: c[k] for k in ("iteration", "frames", "wall_clock_s")}
 
     def train(self) -> dict[str, float]:
         """Collect -> learn -> log -> evaluate -> save until :meth:`finished`; checkpoint on
@@ -161,8 +184,9 @@ class PPOTrainer:
         if self.finished():
             it = self.counters["iteration"]
             tqdm.write(
-                f"run already finished at iteration {it}: nothing to train "
-                "(raise total_frames or max_minutes to go on)"
+                f"run already finished at iteration {it}: it {STOP_REASONS[self.stop_reason()]}; "
+                "nothing to train (raise total_frames or max_minutes, or set "
+                "stop_at_criteria=false, to go on)"
             )
             self.collector.shutdown()
             self.logger.close()
@@ -170,7 +194,13 @@ class PPOTrainer:
         counters = self.counters
         wall0, start = counters["wall_clock_s"], time.perf_counter()
         interrupts = Interrupts().install()
-        bar = tqdm(total=self.cfg.total_frames, initial=counters["frames"], unit="frame")
+        bar = RunProgress(
+            self.cfg.total_frames,
+            self.cfg.max_minutes,
+            counters["frames"],
+            counters["wall_clock_s"],
+        )
+        episode_return = "-"  # the last batch's mean finished-episode return ("-": none yet)
         metrics: dict[str, float] = {}
         unlogged = None  # an iteration counted but not yet logged (interrupted during eval)
         self._blowups_seen = self.env.base_env.blowup_count
@@ -190,11 +220,14 @@ class PPOTrainer:
                     metrics.update(self._batch_stats(data, collect_s, learn_s, it))  # log
                 interrupts.check()
                 metrics.update(self._evaluate(it))  # evaluate
+                counters["wall_clock_s"] = wall0 + time.perf_counter() - start  # with the eval
+                self._note_criteria(metrics)
                 self._log(metrics)
                 unlogged = None
                 self.blowups.check()  # raises (and checkpoints below) when it persisted
-                bar.update(data.numel())
-                bar.set_postfix(it=it, ret=f"{metrics.get('train/episode_return', np.nan):.2f}")
+                if "train/episode_return" in metrics:
+                    episode_return = f"{metrics['train/episode_return']:.2f}"
+                bar.update(counters["frames"], counters["wall_clock_s"], it=it, ret=episode_return)
                 if it % self.cfg.checkpoint.every == 0:  # save
                     self.save()
                 if self.finished():

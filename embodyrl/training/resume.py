@@ -25,6 +25,7 @@ RESUMABLE_KEYS = frozenset(
         "resume",
         "total_frames",
         "max_minutes",
+        "stop_at_criteria",
         "threads",
         "logging.wandb_mode",
         "checkpoint.every",
