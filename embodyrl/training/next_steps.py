@@ -41,7 +41,7 @@ def finish_message(
             if met
             else f" The {criteria} criteria were not met yet."
         )
-    go_on = "max_minutes=<more minutes>"
+    go_on = "total_frames=<more frames>" if reason == "frames" else "max_minutes=<more minutes>"
     if reason == "criteria" or (stop_at_criteria and met):
         go_on += " stop_at_criteria=false"
     lines = [

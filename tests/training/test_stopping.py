@@ -140,7 +140,19 @@ def test_the_closing_message_says_why_and_what_to_run_next():
         "init_from=",
     ):
         assert command + "runs/x/checkpoints/latest.pt" in text
-    assert "stop_at_criteria=false" not in text
+    assert "stop_at_criteria=false" not in text and "max_minutes=<more minutes>" in text
+    frames = finish_message("p.pt", "frames", counters)
+    assert frames.startswith("Stopped at total_frames") and "total_frames=<more frames>" in frames
     done = finish_message("p.pt", "criteria", {**counters, "criteria_met": met}, WALKING, True)
     assert "met the nominal_commands criteria at iteration 100, 2,457,600 frames, 12.7 min" in done
     assert "stop_at_criteria=false" in done
+
+
+def test_make_train_is_the_nominal_preset_with_both_stops():
+    make = (REPO / "Makefile").read_text()
+    assert "recipes/ppo_urma.py preset=nominal $(ARGS)" in make
+    with initialize_config_dir(config_dir=str(REPO / "configs"), version_base="1.3"):
+        cfg = compose("ppo_urma", overrides=["preset=nominal", "num_envs=512"])
+    assert cfg.max_minutes == 15 and cfg.stop_at_criteria and cfg.eval.criteria == WALKING
+    with initialize_config_dir(config_dir=str(REPO / "configs"), version_base="1.3"):
+        assert compose("ppo_urma").max_minutes == 15  # the recipe's own default cap
