@@ -1,9 +1,10 @@
 # Watch a policy: one captioned episode of one condition, headless (GIF) or in MuJoCo's viewer.
-#   python recipes/play.py policy=<policy.pt> condition=fr_leg_0.1
-#   python recipes/play.py policy=<policy.pt> adapter=<adapter.pt> condition=fr_leg_0.1
-#   python recipes/play.py policy=<policy.pt> condition=payload_5kg viewer=true   # needs a display
-policy: ???               # a base-policy checkpoint
-adapter: null             # an adapter checkpoint: run the adaptive policy (its estimate in the caption)
+#   python recipes/play.py policy=base_policy condition=fr_leg_0.1
+#   python recipes/play.py policy=base_policy adapter=adapter_explicit condition=fr_leg_0.1
+#   python recipes/play.py policy=base_policy condition=payload_5kg viewer=true  # needs a display
+policy: nominal_policy    # a shipped model (embodyrl.zoo) or a checkpoint file
+adapter: null             # a shipped adapter or adapter checkpoint: the adaptive policy runs,
+                          # its estimate beside the truth in the caption
 condition: nominal_forward  # a condition name from configs/conditions/*.yaml, or an inline mapping
 description: true         # without an adapter: true (Oracle), nominal (No Adaptation), adaptable
 steps: 250                # control steps (50 Hz): 250 = 5 s

@@ -1,9 +1,10 @@
 """Watch a policy on one condition: a captioned GIF (headless) or MuJoCo's viewer.
 
-python recipes/play.py policy=<policy.pt> condition=fr_leg_0.1
-python recipes/play.py policy=<policy.pt> adapter=<adapter.pt> condition=fr_leg_0.1
-python recipes/play.py policy=<policy.pt> description=nominal condition=payload_5kg
-python recipes/play.py policy=<policy.pt> viewer=true     # interactive, needs a display
+python recipes/play.py policy=base_policy condition=fr_leg_0.1
+python recipes/play.py policy=base_policy adapter=adapter_explicit condition=fr_leg_0.1
+python recipes/play.py policy=base_policy description=nominal condition=payload_5kg
+python recipes/play.py policy=runs/.../checkpoints/latest.pt   # any checkpoint file
+python recipes/play.py policy=base_policy viewer=true     # interactive, needs a display
 
 The caption names the condition, the command, what the policy is told (a description or the
 adapter) and, with an explicit adapter, its estimate beside the truth. The body is the

@@ -11,7 +11,7 @@ them, so a user's own loop sees what the published numbers saw:
 - the :class:`~embodyrl.adaptation.HistoryWindow` uses the window length and feature scales
   **recorded in the adapter checkpoint** (a mismatch with the policy's env is an error).
 
-    setup = make_adaptive_env("base_policy.pt", "adapter.pt", condition="fr_leg_0.1")
+    setup = make_adaptive_env("base_policy", "adapter_explicit", condition="fr_leg_0.1")
     td = setup.env.rollout(100, setup.actor, break_when_any_done=False)
     est = setup.estimate(td[:, -1])          # {"range_min": [N, 12] rad, ..., "trunk_mass": [N] kg}
     print(est["range_max"][:, FR_CALF], setup.truth["range_max"][:, FR_CALF])
@@ -52,6 +52,7 @@ from embodyrl.robots.go2 import constants as go2
 from embodyrl.tasks.band import EvaluationBand
 from embodyrl.tasks.condition_env import make_condition_env
 from embodyrl.tasks.conditions import Condition, parse_condition
+from embodyrl.zoo import resolve
 
 from .estimates import load_adaptive_probe
 
@@ -133,12 +134,15 @@ def make_adaptive_env(
     band: EvaluationBand | None = None,
     nthread: int | None = None,
 ) -> AdaptiveSetup:
-    """The adaptive policy of ``policy`` + ``adapter`` (checkpoint paths) and ``num_envs``
+    """The adaptive policy of ``policy`` + ``adapter`` (shipped model names of
+    :mod:`embodyrl.zoo`, e.g. ``"base_policy"`` and ``"adapter_explicit"``, or checkpoint
+    paths) and ``num_envs``
     envs of ``condition`` (a condition name from ``configs/conditions``, a
     :class:`~embodyrl.tasks.conditions.Condition` or its mapping), ready for
     ``env.rollout(steps, actor)`` or a TorchRL collector. See the module docstring."""
     if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
         raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
+    policy, adapter = resolve(policy, kind="policy"), resolve(adapter, kind="adapter")
     for what, path in (("policy", policy), ("adapter", adapter)):
         if not Path(path).is_file():
             raise FileNotFoundError(f"{what} checkpoint {str(path)!r} does not exist")

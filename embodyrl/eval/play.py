@@ -37,6 +37,7 @@ from embodyrl.modules.loading import load_policy
 from embodyrl.robots.go2 import constants as go2
 from embodyrl.tasks.condition_env import make_condition_env
 from embodyrl.tasks.conditions import Condition, parse_condition, resolve_conditions
+from embodyrl.zoo import MODELS, resolve
 
 #: Rows of the caption strip drawn above each frame.
 CAPTION_ROWS = 4
@@ -185,9 +186,13 @@ def _checkpoint(cfg: Mapping[str, Any], key: str) -> Path | None:
     value = cfg.get(key)
     if value is None and key == "adapter":
         return None
-    if not isinstance(value, str | os.PathLike) or not Path(value).is_file():
-        raise FileNotFoundError(f"{key}={value!r}: no such checkpoint file")
-    return Path(value)
+    if isinstance(value, str | os.PathLike):
+        path = resolve(value, kind="adapter" if key == "adapter" else "policy")
+        if path.is_file():
+            return path
+    raise FileNotFoundError(
+        f"{key}={value!r}: no such checkpoint file or shipped model (the zoo has {sorted(MODELS)})"
+    )
 
 
 def check_play_config(cfg: Mapping[str, Any]) -> PlaySettings:

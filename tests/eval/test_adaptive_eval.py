@@ -34,7 +34,7 @@ from embodyrl.keys import (
 from embodyrl.modules import AdapterConfig, adapter_state, load_policy, make_adapter
 
 ROOT = Path(__file__).resolve().parents[2]
-POLICY = ROOT / "artifacts" / "ppo_urma_nominal" / "policy.pt"
+POLICY = ROOT / "artifacts" / "nominal_policy" / "policy.pt"
 TINY = AdapterConfig(window=4, embed_dim=8, joint_layers=1, heads=2, head_hidden=8)
 
 

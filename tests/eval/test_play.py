@@ -61,7 +61,8 @@ def test_caption_strip_sits_above_the_frame():
     out = captioned_frames(frames, [["a"], ["b", "c"]])
     assert out.shape[0] == 2 and out.shape[2] == 64 and out.shape[1] > 40
     assert (out[:, -40:] == 7).all()  # the frame itself is untouched, below the strip
-    assert out[0, : out.shape[1] - 40].max() == 255  # white text in the strip
+    assert out[0, : out.shape[1] - 40].max() > 200  # white (antialiased) text in the strip
+    assert out[0, : out.shape[1] - 40].min() == 0  # on black
     with pytest.raises(ValueError, match="2 frames but 1 captions"):
         captioned_frames(frames, [["a"]])
 
