@@ -36,6 +36,9 @@ BATCHED_FIELDS = (
 #: Per-world overflow bits that make a world's step wrong: a bad qacc (NaN, inf, huge; where
 #: MuJoCo's C engine resets the data) or more constraint rows than ``njmax``.
 _BLOWUP_BITS = int(mjw.OverflowType.BADQACC | mjw.OverflowType.NEFC)
+#: Overflows printed from the kernels: lost constraints or contacts and bad accelerations;
+#: not the solver's iteration caps, which the Go2 model sets low on purpose (model.py).
+_WARN_BITS = _BLOWUP_BITS | int(mjw.OverflowType.BROADPHASE | mjw.OverflowType.NARROWPHASE)
 
 
 @wp.kernel
@@ -119,10 +122,14 @@ class MujocoWarpBackend(SimBackend):
         n = self.num_envs
         with wp.ScopedDevice(self._wp_device):
             self._m = mjw.put_model(model, batch_sizes={f: n for f in BATCHED_FIELDS})
+            self._m.opt.warn_overflow = _WARN_BITS
             self._m.opt.gravity = wp.array(np.tile(model.opt.gravity, (n, 1)), dtype=wp.vec3)
             self._d = mjw.make_data(model, nworld=n, nconmax=nconmax, njmax=njmax)
             self._sensor_wp = wp.zeros((n, self.n_substeps, model.nsensordata), dtype=float)
-        self._stream = torch.cuda.Stream(self._sim_device) if self._wp_device.is_cuda else None
+        self._stream = self._wp_stream = None
+        if self._wp_device.is_cuda:  # a side stream, known to both torch and Warp
+            self._stream = torch.cuda.Stream(self._sim_device)
+            self._wp_stream = wp.stream_from_torch(self._stream)
         m, d = self._m, self._d
         # Zero-copy torch views of the model fields and the state (float32 on self.device).
         self._model = {f: wp.to_torch(getattr(m, f)) for f in BATCHED_FIELDS}
@@ -184,10 +191,7 @@ class MujocoWarpBackend(SimBackend):
         else:
             caller = torch.cuda.current_stream(self._sim_device)
             self._stream.wait_stream(caller)
-            with (
-                torch.cuda.stream(self._stream),
-                wp.ScopedStream(wp.stream_from_torch(self._stream)),
-            ):
+            with torch.cuda.stream(self._stream), wp.ScopedStream(self._wp_stream):
                 self._ctrl.copy_(ctrl.detach())
                 self._overflow.zero_()
                 self._launch()
