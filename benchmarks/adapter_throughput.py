@@ -28,7 +28,7 @@ from embodyrl.modules.adaptive_policy import make_adaptive_policy
 from embodyrl.modules.loading import load_policy
 from embodyrl.tasks.factory import make_env
 
-POLICY = "artifacts/ppo_urma_embodiment/policy.pt"
+POLICY = "artifacts/base_policy/policy.pt"
 
 
 def best_of(fn, repeats: int) -> float:

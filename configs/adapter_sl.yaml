@@ -9,6 +9,7 @@
 defaults:
   - _self_
   - adapter_sl: null        # smoke | paper | gains
+  - pipeline: null          # base_policy | adapter_explicit | adapter_latent | smoke ...
 
 seed: 0
 run_name: adapter_sl

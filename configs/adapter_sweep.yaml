@@ -9,7 +9,7 @@ defaults:
   - _self_
 
 sweep: encoders             # encoders (lstm, gru, mlp, transformer at T=20) | windows (lstm, T in 5..100)
-out_dir: artifacts/adapter_sweep
+out_dir: artifacts/paper_eval
 run_name: adapter_sweep
 
 budget:                     # the same for every variant (train.max_steps / max_minutes)

@@ -5,7 +5,7 @@
 #   python recipes/collect.py policy=adaptive adapter=<adapter.pt> out_dir=runs/datasets/round2
 # Rerun the same command to continue a stopped collection (finished trajectories are kept).
 out_dir: runs/datasets/embodiment  # runs/ is git-ignored: datasets are never committed
-base_policy: artifacts/ppo_urma_embodiment/policy.pt   # frozen base policy (its E_lat labels latents)
+base_policy: artifacts/base_policy/policy.pt   # frozen base policy (its E_lat labels latents)
 policy: oracle            # who acts: oracle (true description) | adaptive (adapter in the loop, RMA round 2)
 adapter: null             # adapter checkpoint, for policy=adaptive
 trajectories: 1440        # 10 x the 144 (embodiment, leg) pairs: 1.44M steps, ~3 GB, <= 12 min here

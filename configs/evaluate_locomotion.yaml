@@ -1,6 +1,6 @@
 # Evaluate a PPO checkpoint on conditions (docs/evaluation.md) and check the acceptance criteria.
 #   python recipes/evaluate_locomotion.py checkpoint=<run>/checkpoints/latest.pt
-#   python recipes/evaluate_locomotion.py checkpoint=... export_dir=artifacts/ppo_urma_nominal
+#   python recipes/evaluate_locomotion.py checkpoint=... export_dir=artifacts/nominal_policy
 #   python recipes/evaluate_locomotion.py checkpoint=... \
 #       'eval_conditions=[{name: rl_locked, joint_limit_scale: {RL: 0.0}, command: {vx: 0.4}}]'
 checkpoint: ???

@@ -1,7 +1,7 @@
 # How well the policy's own observations name a body without the description
 # (docs/evaluation.md, "Identifiability from the policy's observations").
-#   python recipes/identifiability.py checkpoint=artifacts/ppo_urma_embodiment/policy.pt \
-#       out_dir=artifacts/ppo_urma_embodiment
+#   python recipes/identifiability.py checkpoint=artifacts/base_policy/policy.pt \
+#       out_dir=artifacts/paper_eval
 checkpoint: ???
 out_dir: null                 # where identifiability.json goes (default: the run dir)
 bodies: [description_probes, hardware, fr_leg_scales]  # conditions or sets with the reference's command

@@ -4,6 +4,7 @@
 defaults:
   - _self_
   - preset: null            # smoke | nominal | embodiment
+  - pipeline: null          # base_policy | adapter_explicit | adapter_latent | smoke ...
   - override hydra/job_logging: stdout  # no <job>.log file: a resume into a read-only run
                                         # folder fails with the trainer's clear error
 

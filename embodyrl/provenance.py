@@ -33,8 +33,11 @@ def _frozen_chain(checkpoint: Path, state: Mapping[str, Any]) -> list[dict[str, 
     if not path.is_file():
         return None
     chain = json.loads(path.read_text())
-    first = {k: v for k, v in (chain[0] if chain else {}).items() if k != "init_from"}
-    return chain if first == _entry(state) else None
+    if isinstance(chain, dict):  # {"rebuild", "stages": oldest first} (reports.lineage)
+        chain = list(reversed(chain.get("stages", [])))
+    entry = _entry(state)
+    first = {k: (chain[0] if chain else {}).get(k) for k in entry}
+    return chain if first == entry else None
 
 
 def _entry(state: Mapping[str, Any]) -> dict[str, Any]:

@@ -1,5 +1,7 @@
 """Train an embodiment adapter by supervised learning on a collected dataset.
 
+python recipes/adapter_sl.py                        # quick start: collect a small dataset, train
+python recipes/adapter_sl.py pipeline=adapter_explicit   # the shipped adapter, data included
 python recipes/adapter_sl.py dataset=runs/datasets/embodiment                     # explicit LSTM
 python recipes/adapter_sl.py dataset=... adapter.representation=latent
 python recipes/adapter_sl.py adapter_sl=smoke dataset=...                     # a tiny run
@@ -20,12 +22,17 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
 from embodyrl.training.adapter_sl import train_adapter
+from embodyrl.training.pipeline import pipeline_spec, quickstart_wanted, run_pipeline
 
 
 @hydra.main(config_path="../configs", config_name="adapter_sl", version_base="1.3")
 def main(cfg: DictConfig) -> None:
     plain = OmegaConf.to_container(cfg, resolve=True)
     plain.pop("hydra", None)
+    if plain.get("pipeline") or quickstart_wanted(plain, HydraConfig.get().overrides.task):
+        run_pipeline(plain.get("pipeline") or pipeline_spec("quickstart"))  # collect + train
+        return
+    plain.pop("pipeline", None)
     if plain.get("threads"):
         torch.set_num_threads(int(plain["threads"]))
     resume = plain.get("resume")

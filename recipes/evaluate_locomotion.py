@@ -1,7 +1,8 @@
 """Evaluate a trained URMA checkpoint on conditions, with description probes (docs/evaluation.md).
 
+python recipes/evaluate_locomotion.py checkpoint=base_policy     # a shipped model, on its card
 python recipes/evaluate_locomotion.py checkpoint=<run>/checkpoints/latest.pt
-python recipes/evaluate_locomotion.py checkpoint=... export_dir=artifacts/ppo_urma_nominal
+python recipes/evaluate_locomotion.py checkpoint=... export_dir=artifacts/nominal_policy
 python recipes/evaluate_locomotion.py checkpoint=... videos=[fr_leg_0.3]   # + a GIF each
 python recipes/evaluate_locomotion.py checkpoint=... descriptions=[true,nominal,fr_leg_0.3] \
     'eval_conditions=[{name: rl_locked, joint_limit_scale: {RL: 0.0}, command: {vx: 0.4}}]'
@@ -27,7 +28,7 @@ from pathlib import Path
 
 import hydra
 from hydra.core.hydra_config import HydraConfig
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 
 from embodyrl.config_utils import dataclass_from_dict, to_plain
 from embodyrl.eval.conditions import (
@@ -39,6 +40,7 @@ from embodyrl.eval.conditions import (
 from embodyrl.eval.descriptions import ADAPTIVE, LABELS, description_name
 from embodyrl.eval.estimates import load_adaptive_probe
 from embodyrl.eval.metrics import FailureRule
+from embodyrl.eval.shipped import card_defaults
 from embodyrl.modules.loading import load_policy
 from embodyrl.provenance import git_commit
 from embodyrl.reports.model_card import export_run, write_evaluation
@@ -66,6 +68,8 @@ def _headline(condition: str, description: str, s: dict) -> str:
 
 @hydra.main(config_path="../configs", config_name="evaluate_locomotion", version_base="1.3")
 def main(cfg: DictConfig) -> None:
+    # checkpoint=base_policy: the shipped file, with its card's conditions and criteria
+    cfg = OmegaConf.create(card_defaults(to_plain(cfg), HydraConfig.get().overrides.task))
     policy, state = load_policy(cfg.checkpoint)
     env_cfg = state["config"].get("env")
     band = None if cfg.band is None else dataclass_from_dict(EvaluationBand, cfg.band, "band")

@@ -1,10 +1,12 @@
-"""Export a trained PPO checkpoint without a test evaluation: policy.pt, metrics.csv, the
-learning curve and the frozen lineage (for a run judged on the validation seed only, e.g. one
-whose checkpoints ``recipes/select_checkpoint.py`` did not select).
+"""Export a trained PPO run as a shipped-model folder, or convert one checkpoint.
 
-python recipes/export_policy.py runs/ppo_urma_base_select/<run>/checkpoints/latest.pt \
-    artifacts/ppo_urma_base_select
+python recipes/export_policy.py runs/<run>/checkpoints/latest.pt artifacts/<name>
+python recipes/export_policy.py --convert runs/<run>/checkpoints/latest.pt policy.pt
 python recipes/evaluate_locomotion.py checkpoint=... export_dir=...  # with a test evaluation
+
+An export writes the inference checkpoint ``policy.pt`` (weights, model and env config; no
+optimiser, env or RNG state: :mod:`embodyrl.inference`), ``metrics.csv``, the learning curve
+and the frozen lineage. ``--convert`` writes only the inference checkpoint.
 """
 
 from __future__ import annotations
@@ -12,13 +14,15 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from embodyrl.inference import convert_checkpoint
 from embodyrl.reports.model_card import export_training
 
 
 def main(argv: list[str] | None = None) -> Path:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("checkpoint", type=Path, help="a PPO checkpoint (.pt)")
-    parser.add_argument("out_dir", type=Path, help="the artifact folder to write")
+    parser.add_argument("out", type=Path, help="the artifact folder (or, --convert, the file)")
+    parser.add_argument("--convert", action="store_true", help="only write the inference file")
     parser.add_argument(
         "--lineage-parent",
         type=Path,
@@ -28,13 +32,17 @@ def main(argv: list[str] | None = None) -> Path:
     args = parser.parse_args(argv)
     if not args.checkpoint.is_file():
         parser.error(f"checkpoint {args.checkpoint} does not exist")
-    state = export_training(args.checkpoint, args.out_dir, args.lineage_parent)
+    if args.convert:
+        convert_checkpoint(args.checkpoint, args.out)
+        print(f"wrote {args.out} ({args.out.stat().st_size / 2**20:.1f} MB)")
+        return args.out
+    state = export_training(args.checkpoint, args.out, args.lineage_parent)
     c = state["counters"]
     print(
-        f"wrote {args.out_dir}/policy.pt: {c['iteration']} iterations, {c['frames']:,} frames, "
+        f"wrote {args.out}/policy.pt: {c['iteration']} iterations, {c['frames']:,} frames, "
         f"{c['wall_clock_s'] / 60:.1f} min"
     )
-    return args.out_dir
+    return args.out
 
 
 if __name__ == "__main__":

@@ -4,6 +4,7 @@ python recipes/ppo_urma.py                       # defaults (configs/ppo_urma.ya
 python recipes/ppo_urma.py preset=smoke          # a tiny run (tests)
 python recipes/ppo_urma.py preset=nominal        # the nominal Go2
 python recipes/ppo_urma.py preset=embodiment     # full randomisation + curriculum
+python recipes/ppo_urma.py pipeline=base_policy  # the shipped base policy from scratch (8 stages)
 python recipes/ppo_urma.py resume=<run>/checkpoints/latest.pt   # the run's own config
 python recipes/ppo_urma.py resume=<ckpt> total_frames=60_000_000  # ... trained for longer
 
@@ -24,6 +25,7 @@ from embodyrl.checkpoint import load_checkpoint
 from embodyrl.config_utils import to_plain
 from embodyrl.eval.periodic import PeriodicEvaluator
 from embodyrl.training.next_steps import finish_message
+from embodyrl.training.pipeline import default_runners, run_pipeline
 from embodyrl.training.ppo import PPOTrainer
 from embodyrl.training.resume import config_for_resume, run_dir_for_resume
 
@@ -38,6 +40,14 @@ def _resumed_dir(resume: str | None, default: str) -> str:
 #: in-trainer evaluator's offset).
 EVAL_SEED_OFFSET = 10_000
 
+
+
+def _evaluator(cfg: dict) -> PeriodicEvaluator:
+    """The periodic evaluator of a run (built before its trainer: a bad eval config fails
+    before the first env step)."""
+    return PeriodicEvaluator(cfg["eval"], cfg["env"], cfg["seed"] + EVAL_SEED_OFFSET)
+
+
 OmegaConf.register_new_resolver("resumed_dir", _resumed_dir, replace=True)
 OmegaConf.register_new_resolver(
     "unless_resume", lambda resume, value: None if resume else value, replace=True
@@ -47,14 +57,17 @@ OmegaConf.register_new_resolver(
 @hydra.main(config_path="../configs", config_name="ppo_urma", version_base="1.3")
 def main(cfg: DictConfig) -> None:
     cfg = to_plain(cfg)
+    if cfg.get("pipeline"):  # pipeline=base_policy: every stage, resumable across stages
+        run_pipeline(cfg["pipeline"], default_runners(_evaluator))
+        return
+    cfg.pop("pipeline", None)
     if cfg["resume"]:
         saved = load_checkpoint(cfg["resume"])["config"]
         cfg = config_for_resume(cfg, saved, list(HydraConfig.get().overrides.task))
         run_dir = run_dir_for_resume(cfg["resume"])
     else:
         run_dir = Path(HydraConfig.get().runtime.output_dir)
-    # Built before the trainer: a bad eval config fails before the first env step.
-    evaluator = PeriodicEvaluator(cfg["eval"], cfg["env"], cfg["seed"] + EVAL_SEED_OFFSET)
+    evaluator = _evaluator(cfg)
     trainer = PPOTrainer(cfg, run_dir, evaluator)
     metrics = trainer.train()
     print(f"run dir: {run_dir}")

@@ -1,7 +1,7 @@
-"""Regenerate the model cards and the generated sections of docs/results.md from eval.json.
+"""Regenerate what is generated from the committed result files: each shipped model's
+MODEL_CARD.md, docs/results.md and the README's headline table.
 
-python recipes/render_results.py                      # every artifacts/*/ with a result file
-python recipes/render_results.py artifacts/ppo_urma_nominal --doc docs/results.md
+python recipes/render_results.py
 """
 
 from __future__ import annotations
@@ -9,19 +9,30 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from embodyrl.reports.results_doc import render_all, result_folders
+from embodyrl.io import atomic_write
+from embodyrl.reports.adapter_card import render_adapter_card
+from embodyrl.reports.model_card import render_card
+from embodyrl.reports.results_doc import update_sections
+from embodyrl.reports.results_page import headline_lines, results_page
+from embodyrl.zoo import MODELS
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("artifacts", nargs="*", type=Path, help="artifact folders")
+    parser.add_argument("--artifacts", type=Path, default=ROOT / "artifacts")
     parser.add_argument("--doc", type=Path, default=ROOT / "docs" / "results.md")
-    args = parser.parse_args()
-    artifacts = args.artifacts or result_folders(ROOT / "artifacts")
-    for path in render_all(artifacts, args.doc):
-        print(f"wrote {path}")
+    parser.add_argument("--readme", type=Path, default=ROOT / "README.md")
+    args = parser.parse_args(argv)
+    for entry in MODELS.values():
+        render = render_card if entry.kind == "policy" else render_adapter_card
+        print(f"wrote {render(args.artifacts / entry.folder)}")
+    atomic_write(args.doc, "\n".join(results_page(args.artifacts)))
+    print(f"wrote {args.doc}")
+    headline = "\n".join(headline_lines(args.artifacts)) + "\n"
+    update_sections(args.readme, {"headline": headline})
+    print(f"wrote {args.readme}")
 
 
 if __name__ == "__main__":

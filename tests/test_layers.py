@@ -13,7 +13,10 @@ PACKAGE = Path(__file__).resolve().parents[1] / "embodyrl"
 
 # The brief's table. Core modules (rank 0) may import each other; every other package only
 # itself and lower ranks. ``logging`` is core: the CSV/W&B logger that training and eval use.
-CORE = ("__init__", "keys", "config_utils", "checkpoint", "provenance", "io", "logging")
+CORE = (
+    "__init__", "keys", "config_utils", "checkpoint", "provenance", "io", "logging", "inference",
+    "paths",
+)  # fmt: skip
 RANKS = {
     **dict.fromkeys(CORE, 0),
     "robots": 1,
@@ -26,6 +29,8 @@ RANKS = {
     # data/ (dataset collection and storage) builds on tasks, modules and adaptation, and
     # both consumers import it: training (the adapter's supervised loop) and eval.
     "data": 5.5,
+    # zoo/ (the shipped models by name) loads modules; eval, training and reports use it.
+    "zoo": 5.5,
     "training": 6,
     "eval": 6,
     "reports": 7,
@@ -132,3 +137,42 @@ def test_data_sits_between_rank_5_and_the_trainers():
     assert violations("embodyrl.data.collect", {"embodyrl.tasks.factory"}) == []
     assert violations("embodyrl.data.collect", {"embodyrl.training.ppo"}) != []
     assert violations("embodyrl.modules.urma", {"embodyrl.data.dataset"}) != []
+
+
+ROOT = PACKAGE.parent
+SCRIPT_FOLDERS = ("recipes", "benchmarks", "experiments")
+
+
+def script_imports(path: Path) -> set[str]:
+    """Top-level module names a file outside the package imports (``from x.y import z``: x)."""
+    found = set()
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        if isinstance(node, ast.Import):
+            found.update(alias.name.split(".")[0] for alias in node.names)
+        elif isinstance(node, ast.ImportFrom) and not node.level and node.module:
+            found.add(node.module.split(".")[0])
+    return found
+
+
+def test_the_package_never_imports_recipes_benchmarks_or_experiments():
+    for path in FILES:
+        bad = script_imports(path) & set(SCRIPT_FOLDERS)
+        assert not bad, f"{module_name(path)} imports {sorted(bad)}"
+
+
+@pytest.mark.parametrize("folder", SCRIPT_FOLDERS)
+def test_scripts_import_the_package_and_their_own_folder_only(folder):
+    """Recipes and benchmarks stand on the package alone; a study imports the package and
+    its own folder's modules, never a recipe, a benchmark or another study."""
+    paths = sorted((ROOT / folder).rglob("*.py"))
+    assert paths, f"no scripts under {folder}/"
+    for path in paths:
+        own = {p.stem for p in path.parent.glob("*.py")}
+        for name in script_imports(path):
+            assert name not in set(SCRIPT_FOLDERS) - {folder}, f"{path} imports {name}"
+            if name == folder == "experiments":
+                study = path.relative_to(ROOT / folder).parts[0]
+                text = path.read_text(encoding="utf-8")
+                assert f"experiments.{study}" in text, f"{path} imports another study"
+        if folder != "experiments":
+            assert not (script_imports(path) & own - {path.stem}) or folder == "benchmarks", path

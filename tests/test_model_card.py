@@ -8,12 +8,18 @@ import torch
 
 from embodyrl.checkpoint import load_checkpoint, save_checkpoint
 from embodyrl.provenance import lineage
+from embodyrl.reports.lineage import read_lineage
 from embodyrl.reports.model_card import export_run, render_card, write_evaluation
 from embodyrl.training.ppo import PPOTrainer
 from tests.eval.test_plots import write_eval_csv
 from tests.training.test_ppo_trainer import QUICK, make_cfg
 
 NO_EVAL = QUICK  # no evaluator: the trainer evaluates only what it is given
+
+
+def frozen_chain(folder) -> list[dict]:
+    """The lineage frozen in ``folder/lineage.json``, newest first (as ``lineage`` gives it)."""
+    return list(reversed(read_lineage(folder / "lineage.json")["stages"]))
 
 
 def test_init_from_starts_a_new_run_from_the_weights(tmp_path):
@@ -56,7 +62,7 @@ def test_lineage_survives_resume_and_reaches_the_model_card(tmp_path):
 
     # The chain is frozen at export: a newer policy taking over the parent's path later (as a
     # new base policy takes over its artifact folder) does not rewrite this card's lineage.
-    assert json.loads((tmp_path / "export" / "lineage.json").read_text()) == chain
+    assert frozen_chain(tmp_path / "export") == chain
     save_checkpoint(parent_ckpt, load_checkpoint(child_ckpt))  # the parent path, taken over
     text = render_card(tmp_path / "export").read_text()
     assert "From scratch: 512 frames" in text
@@ -90,11 +96,11 @@ def test_export_freezes_the_lineage_through_a_moved_parent(tmp_path):
     child_ckpt = tmp_path / "child" / "checkpoints" / "latest.pt"
     results = {"nominal": {"survival": 1.0}}
     export_run(child_ckpt, tmp_path / "export", results, {}, lineage_parent=moved)
-    chain = json.loads((tmp_path / "export" / "lineage.json").read_text())
+    chain = frozen_chain(tmp_path / "export")
     assert chain[0]["init_from"] == str(moved)
     assert [run["iteration"] for run in chain] == [3, 3] and "missing" not in chain[-1]
     export_run(child_ckpt, tmp_path / "unmoved", results, {})  # without it: marked missing
-    assert json.loads((tmp_path / "unmoved" / "lineage.json").read_text())[-1]["missing"]
+    assert frozen_chain(tmp_path / "unmoved")[-1]["missing"]
 
 
 def test_an_ancestor_with_a_frozen_chain_ends_the_walk_with_it(tmp_path):
@@ -105,7 +111,7 @@ def test_an_ancestor_with_a_frozen_chain_ends_the_walk_with_it(tmp_path):
     PPOTrainer(make_cfg(*NO_EVAL, f"init_from={first}"), tmp_path / "second").train()
     second = tmp_path / "second" / "checkpoints" / "latest.pt"
     export_run(second, tmp_path / "second_export", {}, {})  # freezes [second, first]
-    frozen = json.loads((tmp_path / "second_export" / "lineage.json").read_text())
+    frozen = frozen_chain(tmp_path / "second_export")
     assert [run["iteration"] for run in frozen] == [3, 3]
     save_checkpoint(first, load_checkpoint(second))  # first's path, taken over by another run
     state = {

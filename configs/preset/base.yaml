@@ -3,7 +3,8 @@
 # stays within the Go2's 15 rad/s hardware limit, sees sensor noise, tracks lateral and yaw
 # commands, and has a reason to read its description. Why each change: docs/base_policy.md.
 # Start it from the committed embodiment policy:
-#   python recipes/ppo_urma.py preset=base init_from=artifacts/ppo_urma_embodiment_v1/policy.pt
+#   python recipes/ppo_urma.py preset=base init_from=<the previous stage's checkpoint>
+# (a stage of pipeline=base_policy, configs/pipeline/base_policy.yaml, which chains them)
 run_name: ppo_urma_base
 total_frames: 100_000_000
 env:

@@ -1,7 +1,8 @@
 # @package _global_
 # The base policy, third stage: preset=base_heading plus what run 3 showed it lacked. Why each
 # change: docs/base_policy.md ("Run 4"). Start it from the second stage's weights:
-#   python recipes/ppo_urma.py preset=base_drift init_from=artifacts/ppo_urma_base_heading/policy.pt
+#   python recipes/ppo_urma.py preset=base_drift init_from=<the previous stage's checkpoint>
+# (a stage of pipeline=base_policy, configs/pipeline/base_policy.yaml, which chains them)
 # (the critic gains two inputs; init_from widens its first layer with zero columns).
 defaults:
   - base_heading

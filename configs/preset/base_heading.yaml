@@ -2,7 +2,8 @@
 # The base policy, second stage: preset=base plus a world-frame heading reward, a stiffer
 # hardware speed penalty and more frequent body changes inside an episode. Why each change:
 # docs/base_policy.md ("Run 3"). Start it from the first stage's weights:
-#   python recipes/ppo_urma.py preset=base_heading init_from=artifacts/ppo_urma_base_wip/policy.pt
+#   python recipes/ppo_urma.py preset=base_heading init_from=<the previous stage's checkpoint>
+# (a stage of pipeline=base_policy, configs/pipeline/base_policy.yaml, which chains them)
 defaults:
   - base
   - _self_

@@ -4,7 +4,8 @@
 # adaptive rate (0.14-0.17 rad at iterations 300-600, 0.46 at 700, 32 trials each); a linear
 # decay lets the last updates be small so the final checkpoint is a settled one. Start it from
 # run 4's weights:
-#   python recipes/ppo_urma.py preset=base_settle init_from=artifacts/ppo_urma_base_drift/policy.pt
+#   python recipes/ppo_urma.py preset=base_settle init_from=<the previous stage's checkpoint>
+# (a stage of pipeline=base_policy, configs/pipeline/base_policy.yaml, which chains them)
 # Why: docs/base_policy.md ("Run 5").
 defaults:
   - base_drift

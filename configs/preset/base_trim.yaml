@@ -6,7 +6,8 @@
 # intact robot (0.15 told the truth), and a locked rear leg circles with either description
 # although its yaw rate is observed. Doubling the terms that pay for holding the heading makes
 # those trims worth learning. Start it from run 5's weights:
-#   python recipes/ppo_urma.py preset=base_trim init_from=artifacts/ppo_urma_base_settle/policy.pt
+#   python recipes/ppo_urma.py preset=base_trim init_from=<the previous stage's checkpoint>
+# (a stage of pipeline=base_policy, configs/pipeline/base_policy.yaml, which chains them)
 # Why: docs/base_policy.md ("Run 6").
 defaults:
   - base_settle

@@ -75,7 +75,7 @@ class CollectConfig:
     """What to collect (``configs/collect.yaml`` mirrors it)."""
 
     out_dir: str = "runs/datasets/embodiment"
-    base_policy: str = "artifacts/ppo_urma_embodiment/policy.pt"
+    base_policy: str = "artifacts/base_policy/policy.pt"
     policy: str = "oracle"  # which policy acts: POLICIES
     adapter: str | None = None  # adapter checkpoint for policy="adaptive"
     trajectories: int = 1440

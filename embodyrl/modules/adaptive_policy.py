@@ -8,7 +8,7 @@ frozen E_lat / D_act run on copies of the base policy's modules re-keyed to thos
 The base policy's parameters are frozen (``requires_grad=False``); the adapter's stay as
 they were, so PPO (``ClipPPOLoss``) can fine-tune the adapter through the frozen policy.
 
-    policy, _ = load_policy("artifacts/ppo_urma_embodiment/policy.pt")
+    policy, _ = load_policy("artifacts/base_policy/policy.pt")
     adapter, _ = load_adapter("runs/adapter_sl/<run>/best.pt")
     actor = make_adaptive_policy(policy, adapter)   # reads keys.HISTORY, HISTORY_MASK, states
 """

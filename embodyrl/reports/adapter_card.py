@@ -24,11 +24,13 @@ from embodyrl.data.dataset import CARD
 from embodyrl.data.union import dataset_paths, summed_counts
 from embodyrl.eval.descriptions import ADAPTIVE
 from embodyrl.eval.plots import plot_learning_curves, read_metrics_csv
+from embodyrl.inference import convert_checkpoint
 from embodyrl.io import atomic_write, file_md5, file_sha256
 from embodyrl.modules.adapters import AdapterConfig, load_adapter, saved_config
 from embodyrl.provenance import git_commit
-from embodyrl.reports.model_card import evaluation_lines
-from embodyrl.reports.tables import markdown_table, nested
+from embodyrl.reports.lineage import read_lineage
+from embodyrl.reports.model_card import evaluation_lines, load_lines
+from embodyrl.reports.tables import comparison_table, markdown_table, nested
 from embodyrl.training.adapter_sl import BEST, LATEST
 
 __all__ = ["ADAPTER", "BASE_POLICY", "DATASET_CARD", "export_adapter", "render_adapter_card"]
@@ -40,8 +42,9 @@ ADAPTER, DATASET_CARD, METRICS, TRAINING = (
     "training.json",
 )
 MODEL_CARD, CURVE, EVAL = "MODEL_CARD.md", "learning_curve.png", "eval.json"
+LINEAGE = "lineage.json"
 #: The committed base policy the card compares the dataset's base policy with.
-BASE_POLICY = "artifacts/ppo_urma_embodiment/policy.pt"
+BASE_POLICY = "artifacts/base_policy/policy.pt"
 RMSE = "val/rmse_"
 #: ``recipes/adapter_sl.py`` config entries that do not change what is trained.
 NOT_TRAINING = ("logging", "run_name", "resume", "hydra")
@@ -110,7 +113,7 @@ def export_adapter(run_dir: str | Path, out_dir: str | Path, notes: str = "") ->
         "wall_clock_s": _wall_clock(latest, started, end),
     }
     out.mkdir(parents=True, exist_ok=True)
-    shutil.copyfile(best, out / ADAPTER)
+    convert_checkpoint(best, out / ADAPTER)
     shutil.copyfile(metrics, out / METRICS)
     if len(cards) == 1:
         shutil.copyfile(cards[0], out / DATASET_CARD)
@@ -165,13 +168,20 @@ def _train_command(config: Mapping[str, Any]) -> str:
     return "python recipes/adapter_sl.py " + " ".join(parts).replace('"', "")
 
 
+def _digests(path: Path, digest=file_sha256) -> set[str]:
+    """A checkpoint's own digest and, for an inference checkpoint, its source's."""
+    source = load_checkpoint(path).get("converted_from") or {}
+    key = "sha256" if digest is file_sha256 else "md5"
+    return {digest(path), *([source[key]] if source.get(key) else [])}
+
+
 def _sha_line(label: str, path: str | Path, expected: str) -> str:
     path = Path(path)
     if not path.is_file():
         return f"- {label} `{path}`: not found at render time"
-    actual = file_sha256(path)
-    verdict = "matches" if actual == expected else f"does **not** match (sha256 `{actual}`)"
-    return f"- {label} `{path}` {verdict}"
+    found = _digests(path)
+    verdict = "matches" if expected in found else f"does **not** match (sha256 {sorted(found)})"
+    return f"- {label} `{path}` {verdict} (its own or its training checkpoint's sha256)"
 
 
 def _dataset_lines(path: str, data: Mapping[str, Any]) -> list[str]:
@@ -204,8 +214,7 @@ def _eval_lines(out: Path, evaluation: Mapping[str, Any]) -> list[str]:
     if not any(ADAPTIVE in rows for rows in results.values()):
         return ["## Closed-loop evaluation", "", f"`{EVAL}` holds no adaptive row: not shown.", ""]
     adapter = (evaluation.get("protocol") or {}).get("adapter") or {}
-    md5 = file_md5(out / ADAPTER)
-    same = adapter.get("checkpoint_md5") == md5
+    same = adapter.get("checkpoint_md5") in _digests(out / ADAPTER, file_md5)
     which = (
         f"evaluated adapter `{adapter.get('checkpoint', '?')}` (md5 "
         f"{str(adapter.get('checkpoint_md5'))[:12]}) "
@@ -213,6 +222,25 @@ def _eval_lines(out: Path, evaluation: Mapping[str, Any]) -> list[str]:
     )
     return ["## Closed-loop evaluation", "", f"From `{EVAL}`; {which}.", "",
             *evaluation_lines(evaluation), ""]  # fmt: skip
+
+
+def _headline(evaluation: Mapping[str, Any], chain: Mapping[str, Any] | None) -> list[str]:
+    """The card's opening table: the adaptive row against Oracle and No Adaptation."""
+    rebuild = (
+        f" Rebuild it from scratch: `{chain['rebuild']}`." if chain and chain.get("rebuild") else ""
+    )
+    note = f"Evaluated with the shipped base policy on the trials of its card.{rebuild}"
+    return ["## Headline", "", *comparison_table(evaluation["results"]), "", note, ""]
+
+
+def _lineage_lines(chain: Mapping[str, Any]) -> list[str]:
+    """The stages that built the adapter (data included), as they were run."""
+    lines = ["## Lineage (oldest first; the commands as they were run)", ""]
+    for stage in chain["stages"]:
+        commits = ", ".join(f"`{str(c)[:12]}`" for c in stage.get("commits", [])) or "-"
+        lines += [f"- **{stage['stage']}** (commits {commits})", "", "  ```bash",
+                  f"  {stage['command']}", "  ```", ""]  # fmt: skip
+    return lines
 
 
 def render_adapter_card(out_dir: str | Path, base_policy: str | Path = BASE_POLICY) -> Path:
@@ -232,8 +260,9 @@ def render_adapter_card(out_dir: str | Path, base_policy: str | Path = BASE_POLI
     groups = _groups(metrics)
     curve = read_metrics_csv(out / METRICS)
     keys = [f"{RMSE}{g}_norm" for g in groups] + [f"{RMSE}all_norm", "train/loss"]
+    x = ("lineage_step",) if "lineage_step" in curve else ("step",)  # a merged lineage CSV
     plot_learning_curves(
-        out / METRICS, out / CURVE, y_keys=[k for k in keys if k in curve], x_keys=("step",),
+        out / METRICS, out / CURVE, y_keys=[k for k in keys if k in curve], x_keys=x,
         title=out.name,
     )  # fmt: skip
     rows = [
@@ -244,14 +273,19 @@ def render_adapter_card(out_dir: str | Path, base_policy: str | Path = BASE_POLI
     datasets = data if isinstance(data, list) else [data]  # a list: a union (dataset=[...])
     union, base = len(datasets) > 1, datasets[0]["base_policy"]
     wall = training.get("wall_clock_s")
+    evaluation = json.loads((out / EVAL).read_text()) if (out / EVAL).is_file() else {}
+    chain = read_lineage(out / LINEAGE) if (out / LINEAGE).is_file() else None
     lines = [
-        f"# Adapter card: {out.name}",
+        f"# {out.name}",
         "",
         "<!-- generated by embodyrl.reports.adapter_card.render_adapter_card from the files "
         "in this folder (recipes/export_adapter.py) -->",
         "",
-        training.get("notes", ""),
+        evaluation.get("notes") or training.get("notes", ""),
         "",
+        *load_lines(out.name, "adapter"),
+        "",
+        *(_headline(evaluation, chain) if evaluation.get("results") else []),
         "## Adapter",
         "",
         f"- representation: **{a['representation']}**, temporal encoder: **{a['encoder']}**, "
@@ -306,15 +340,11 @@ def render_adapter_card(out_dir: str | Path, base_policy: str | Path = BASE_POLI
         f"- dataset's base policy: `{base['path']}`, sha256 `{base['sha256']}`",
         _sha_line("committed", base_policy, base["sha256"]),
         "",
-        "## Reproduce",
-        "",
-        "```bash",
-        *[_collect_command(d["config"]) for d in datasets],
-        _train_command(cfg),
-        "```",
-        "",
-    ]
-    if (out / EVAL).is_file():
-        lines += _eval_lines(out, json.loads((out / EVAL).read_text()))
+        *(_lineage_lines(chain) if chain else [
+            "## Reproduce", "", "```bash", *[_collect_command(d["config"]) for d in datasets],
+            _train_command(cfg), "```", ""]),
+    ]  # fmt: skip
+    if evaluation:
+        lines += _eval_lines(out, evaluation)
     lines += ["## Config", "", "```yaml", yaml.safe_dump(cfg, sort_keys=False), "```", ""]
     return atomic_write(out / MODEL_CARD, "\n".join(lines))

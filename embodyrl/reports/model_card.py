@@ -18,8 +18,10 @@ import yaml
 
 from embodyrl.checkpoint import load_checkpoint
 from embodyrl.eval.plots import plot_eval_curves, plot_learning_curves
+from embodyrl.inference import convert_checkpoint
 from embodyrl.io import atomic_write
 from embodyrl.provenance import LINEAGE_FILE, git_commit, lineage
+from embodyrl.reports.lineage import read_lineage, write_lineage
 from embodyrl.reports.tables import (
     comparison_table,
     criteria_lines,
@@ -36,12 +38,12 @@ LINEAGE = LINEAGE_FILE
 
 
 def card_lineage(out_dir: str | Path, state: Mapping[str, Any]) -> list[dict[str, Any]]:
-    """The card's lineage: frozen in ``out_dir/lineage.json`` when the policy was exported
-    (its ancestors' paths may since have been taken over by newer policies), else computed
-    from ``state`` now."""
+    """The card's lineage, newest first: frozen in ``out_dir/lineage.json`` when the policy was
+    exported (its ancestors' paths may since have been taken over by newer policies), else
+    computed from ``state`` now."""
     frozen = Path(out_dir) / LINEAGE
     if frozen.is_file():
-        return json.loads(frozen.read_text())
+        return list(reversed(read_lineage(frozen)["stages"]))
     return lineage(state)
 
 
@@ -49,24 +51,32 @@ def _lineage_lines(chain: list[dict[str, Any]]) -> list[str]:
     if len(chain) < 2:
         return []
     lines = [
-        "## Lineage (each run started from the weights of the next one down)",
-        "| run | started from | iterations | frames | wall-clock (min) | resumes |",
-        "|---|---|---|---|---|---|",
+        "## Lineage (oldest first: each stage started from the weights of the one above)",
+        "",
+        "| stage | run | started from | iterations | frames | wall-clock (min) | resumes "
+        "| commits |",
+        "|---|---|---|---|---|---|---|---|",
     ]
-    for run in chain:
+    for run in reversed(chain):
         if run.get("missing"):
-            lines.append(f"| `{run['run_name']}` (not found) | | | | | |")
+            lines.append(f"| | `{run['run_name']}` (not found) | | | | | | |")
             continue
+        commits = ", ".join(f"`{str(c)[:12]}`" for c in run.get("commits", [])) or "-"
         lines.append(
-            f"| {run['run_name']} | `{run.get('init_from', '-')}` | {run['iteration']} | "
-            f"{run['frames']:,} | {run['wall_clock_s'] / 60:.1f} | {run['resumes']} |"
+            f"| {run.get('stage', '')} | {run['run_name']} | `{run.get('init_from', '-')}` | "
+            f"{run['iteration']} | "
+            f"{run['frames']:,} | {run['wall_clock_s'] / 60:.1f} | {run['resumes']} | {commits} |"
         )
     found = [r for r in chain if not r.get("missing")]
     lines += [
         "",
         f"From scratch: {sum(r['frames'] for r in found):,} frames, "
         f"{sum(r['wall_clock_s'] for r in found) / 60:.1f} min of training, "
-        f"{sum(r['resumes'] for r in found)} resumes.",
+        f"{sum(r['resumes'] for r in found)} resumes. The commands as they were run:",
+        "",
+        "```bash",
+        *[r["command"] for r in reversed(found) if r.get("command")],
+        "```",
         "",
     ]
     return lines
@@ -128,9 +138,28 @@ def evaluation_lines(evaluation: Mapping[str, Any]) -> list[str]:
     ]
 
 
+def _headline(evaluation: Mapping[str, Any]) -> list[str]:
+    """The card's opening table (Oracle against No Adaptation, the adaptive row if any)."""
+    failed = failed_criteria(evaluation.get("criteria", {}))
+    total = len(evaluation.get("criteria", {}))
+    verdict = (f"fails {len(failed)} of {total} criteria ({', '.join(failed)})" if failed
+               else f"meets all {total} criteria")  # fmt: skip
+    return [*comparison_table(evaluation["results"]), "", f"On its card's criteria it {verdict}."]
+
+
+def load_lines(name: str, kind: str = "policy") -> list[str]:
+    """How a user loads shipped model ``name`` (a zoo name)."""
+    call = (
+        f'policy, state = zoo.load_policy("{name}")'
+        if kind == "policy"
+        else f'actor, states = zoo.load_adaptive_policy("base_policy", "{name}")'
+    )
+    return ["```python", "from embodyrl import zoo", "", call, "```"]
+
+
 def render_card(out_dir: str | Path, state: Mapping[str, Any] | None = None) -> Path:
-    """Write ``out_dir/MODEL_CARD.md`` from ``out_dir/eval.json`` and the checkpoint
-    ``state`` (default: ``out_dir/policy.pt``). Returns the card's path."""
+    """Write ``out_dir/MODEL_CARD.md`` from ``out_dir/eval.json``, ``lineage.json`` and the
+    checkpoint ``state`` (default: ``out_dir/policy.pt``). Returns the card's path."""
     out = Path(out_dir)
     if state is None:
         state = load_checkpoint(out / "policy.pt")
@@ -138,27 +167,45 @@ def render_card(out_dir: str | Path, state: Mapping[str, Any] | None = None) -> 
     protocol = evaluation.get("protocol") or {}
     c = state["counters"]
     size_mb = (out / "policy.pt").stat().st_size / 2**20
+    rebuild = read_lineage(out / LINEAGE)["rebuild"] if (out / LINEAGE).is_file() else None
+    source = state.get("converted_from")
     lines = [
-        f"# Model card: {out.name}",
+        f"# {out.name}",
         "",
-        "<!-- generated by `python recipes/render_results.py` from eval.json and policy.pt -->",
+        "<!-- generated by `python recipes/render_results.py` from eval.json, lineage.json and "
+        "policy.pt -->",
         "",
         evaluation.get("notes", ""),
         "",
-        "## Training",
+        *load_lines(out.name),
+        "",
+        f"Evaluate it on its card's criteria: `python recipes/evaluate_locomotion.py "
+        f"checkpoint={out.name}`"
+        + (f"; rebuild it from scratch: `{rebuild}`." if rebuild else "."),
+        "",
+        "## Headline",
+        "",
+        *_headline(evaluation),
+        "",
+        "## Checkpoint",
+        f"- `policy.pt` ({size_mb:.1f} MB): "
+        + ("an inference checkpoint (weights, model and env config; `init_from=` it to train on)"
+           if source else "a training checkpoint (`resume=` it to continue training)"),
+        *([f"- converted from `{source['path']}` (sha256 `{source['sha256'][:12]}`, md5 "
+           f"`{source.get('md5', '?')[:12]}`): the evaluation below ran on that file, whose "
+           "actions this one reproduces exactly"] if source else []),
         *[f"- trained at commit `{c}`" for c in dict.fromkeys(state.get("commits", []))],
         f"- exported at commit `{evaluation.get('exported_at', protocol.get('commit', '?'))}`",
-        f"- frames: {c['frames']:,} in {c['iteration']} PPO iterations",
+        f"- frames: {c['frames']:,} in {c['iteration']} PPO iterations (last stage)",
         f"- wall-clock: {c['wall_clock_s'] / 60:.1f} min (training loop, all segments)",
         f"- resumes: {c['resumes']}",
-        f"- checkpoint: `policy.pt` ({size_mb:.1f} MB; `resume=` it to continue training)",
         "",
-        *_lineage_lines(card_lineage(out, state)),
         "## Evaluation",
         "",
         *evaluation_lines(evaluation),
         "",
-    ]
+        *_lineage_lines(card_lineage(out, state)),
+    ]  # fmt: skip
     if (out / "learning_curve.png").is_file():
         lines += ["## Learning curve", "", "![learning curve](learning_curve.png)", ""]
     lines += _eval_curve_lines(out)
@@ -203,7 +250,8 @@ def write_evaluation(
 def export_training(
     checkpoint: str | Path, out_dir: str | Path, lineage_parent: str | Path | None = None
 ) -> dict:
-    """Copy the checkpoint (unless it already is ``out_dir/policy.pt``), its metrics CSV and a
+    """Write the checkpoint's inference form to ``out_dir/policy.pt`` (unless the checkpoint
+    already is that file), copy its metrics CSV and a
     learning-curve PNG to ``out_dir`` and freeze its lineage (``lineage_parent``: where its
     ``init_from`` parent lives now, if it moved). Returns the checkpoint's state."""
     checkpoint, out = Path(checkpoint), Path(out_dir)
@@ -211,7 +259,7 @@ def export_training(
     state = load_checkpoint(checkpoint)
     if checkpoint.resolve() == (out / "policy.pt").resolve():
         return state
-    shutil.copyfile(checkpoint, out / "policy.pt")
+    convert_checkpoint(checkpoint, out / "policy.pt")
     run_dir = Path(state.get("run_dir", checkpoint.parent.parent))
     metrics_csv = run_dir / "metrics.csv"
     if metrics_csv.is_file():
@@ -224,7 +272,7 @@ def export_training(
                 metrics_csv, out / "learning_curve.png", y_keys=keys, title=out.name
             )
     parent = str(lineage_parent) if lineage_parent else None
-    atomic_write(out / LINEAGE, json.dumps(lineage(state, parent=parent), indent=2) + "\n")
+    write_lineage(out / LINEAGE, None, list(reversed(lineage(state, parent=parent))))
     return state
 
 
@@ -250,6 +298,7 @@ __all__ = [
     "evaluation_lines",
     "export_run",
     "export_training",
+    "load_lines",
     "render_card",
     "write_evaluation",
 ]

@@ -27,12 +27,9 @@ _SECTION = re.compile(
 #: markdown lines (imported only when such a file exists).
 RESULT_FILES: dict[str, str] = {
     "eval.json": "embodyrl.reports.model_card:evaluation_lines",
-    "sensitivity.json": "embodyrl.reports.sensitivity:sensitivity_lines",
     "encoders.json": "embodyrl.reports.adapter_sweep:sweep_lines",
     "windows.json": "embodyrl.reports.adapter_sweep:sweep_lines",
     "adaptation.json": "embodyrl.reports.adaptation:adaptation_lines",
-    "runs.json": "embodyrl.reports.runs:runs_lines",
-    "selection.json": "embodyrl.reports.selection:selection_lines",
     "identifiability.json": "embodyrl.reports.identifiability:identifiability_lines",
 }
 

@@ -28,9 +28,10 @@ import yaml
 
 from embodyrl.config_utils import to_plain
 from embodyrl.embodiment.terms import STATE_TERMS, fixed_tensor
+from embodyrl.paths import config_dir
 
-#: Where the standard condition sets live (one YAML file per set).
-CONDITIONS_DIR = Path(__file__).resolve().parents[2] / "configs" / "conditions"
+#: Where the standard condition sets live (one YAML file per set; package data when installed).
+CONDITIONS_DIR = config_dir() / "conditions"
 
 _RESERVED = ("name", "command", "push")
 _AXES = ("vx", "vy", "yaw_rate")

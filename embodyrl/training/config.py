@@ -131,7 +131,7 @@ class CheckpointConfig:
     """numbered checkpoints kept besides latest.pt"""
     keep_every: int | None = None
     """also keep every checkpoint whose iteration is a multiple of this, for good (the
-    candidates of ``recipes/select_checkpoint.py``); null: none beyond ``keep_last``"""
+    candidates of ``experiments/checkpoint_selection/run.py``); null: none beyond ``keep_last``"""
 
     def __post_init__(self) -> None:
         check_int("checkpoint.every", self.every, 1)

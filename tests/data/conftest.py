@@ -7,7 +7,7 @@ import pytest
 from embodyrl.data import CollectConfig, Collection
 
 ROOT = Path(__file__).resolve().parents[2]
-POLICY = str(ROOT / "artifacts/ppo_urma_embodiment/policy.pt")
+POLICY = str(ROOT / "artifacts/base_policy/policy.pt")
 
 
 def tiny_config(out_dir, **overrides) -> CollectConfig:

@@ -19,7 +19,7 @@ def test_evaluate_then_render(tmp_path):
     cmd = [
         sys.executable,
         "recipes/evaluate_locomotion.py",
-        "checkpoint=artifacts/ppo_urma_nominal/policy.pt",
+        "checkpoint=artifacts/nominal_policy/policy.pt",
         "trials=2",
         "num_steps=5",
         "eval_conditions=[fr_leg_0.3,"

@@ -29,7 +29,7 @@ from embodyrl.modules.adaptive_policy import (
 from embodyrl.tasks.factory import make_env
 
 ROOT = Path(__file__).resolve().parents[2]
-POLICY = ROOT / "artifacts/ppo_urma_embodiment/policy.pt"
+POLICY = ROOT / "artifacts/base_policy/policy.pt"
 URMA = URMAConfig(latent_dim=8, mask_dim=8, core_sizes=(32, 32), decoder_hidden=16,
                   critic_sizes=(32, 32))  # fmt: skip
 SMALL = {"window": 4, "embed_dim": 16, "joint_layers": 1, "heads": 2, "head_hidden": 16}

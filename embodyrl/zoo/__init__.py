@@ -1,0 +1,141 @@
+"""Shipped models by name: ``load_policy("base_policy")``, ``load_adapter("adapter_explicit")``.
+
+Each name maps to one inference checkpoint (:mod:`embodyrl.inference`) under an artifacts
+folder, with its sha256: a file that does not match is refused before it is loaded. Where the
+files live: ``root=`` if given, else the ``EMBODYRL_ARTIFACTS`` environment variable, else the
+``artifacts/`` folder of the source checkout this package runs from. A wheel does not carry
+the weights (2.5 MB together): after ``pip install``, point ``EMBODYRL_ARTIFACTS`` at a
+checkout's (or a release's) ``artifacts/`` folder.
+
+    from embodyrl import zoo
+    policy, _ = zoo.load_policy("base_policy")
+    actor, _ = zoo.load_adaptive_policy("base_policy", "adapter_explicit")
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+from embodyrl.io import file_sha256
+
+__all__ = [
+    "MODELS",
+    "ZooEntry",
+    "artifacts_root",
+    "load_adapter",
+    "load_adaptive_policy",
+    "load_policy",
+    "model_path",
+    "resolve",
+]
+
+ENV_VAR = "EMBODYRL_ARTIFACTS"
+
+
+@dataclass(frozen=True)
+class ZooEntry:
+    """One shipped model: its folder under the artifacts root, file, kind and digest."""
+
+    folder: str
+    file: str
+    kind: str  # policy | adapter
+    sha256: str
+    summary: str
+
+
+MODELS: dict[str, ZooEntry] = {
+    "nominal_policy": ZooEntry(
+        "nominal_policy", "policy.pt", "policy",
+        "51378db9440ccecf4315e59b673bd0ec1bfddf20bd2e3be6e89947dfe20e8b67",
+        "URMA + PPO on the nominal Go2 (light randomisation)",
+    ),
+    "base_policy": ZooEntry(
+        "base_policy", "policy.pt", "policy",
+        "3cf807ebe14d6f5d9d622bce07de7cf57455228faddbb2dc38509d8beae97269",
+        "URMA + PPO under embodiment randomisation, told its body (run 6)",
+    ),
+    "adapter_explicit": ZooEntry(
+        "adapter_explicit", "adapter.pt", "adapter",
+        "cc817617c11a320a5ae3c6fc1f2796a530a441d180b766d5ce2e67533c78bea0",
+        "explicit LSTM adapter for base_policy (estimates the description)",
+    ),
+    "adapter_latent": ZooEntry(
+        "adapter_latent", "adapter.pt", "adapter",
+        "6e5db36694b5dbe604dddb2997fe04b7965d86ac6ca3234e068df925c92211ae",
+        "latent LSTM adapter for base_policy (predicts the per-joint latent)",
+    ),
+}  # fmt: skip
+
+
+def artifacts_root(root: str | os.PathLike | None = None) -> Path:
+    """The folder the shipped models are read from (see the module docstring)."""
+    if root is not None:
+        return Path(root)
+    if os.environ.get(ENV_VAR):
+        return Path(os.environ[ENV_VAR])
+    checkout = Path(__file__).resolve().parents[2] / "artifacts"
+    if checkout.is_dir():
+        return checkout
+    raise FileNotFoundError(
+        f"no artifacts folder: this install has no source checkout beside it; set {ENV_VAR} "
+        "to a folder holding the shipped models (a checkout's artifacts/), or pass root="
+    )
+
+
+def model_path(
+    name: str, root: str | os.PathLike | None = None, *, kind: str | None = None
+) -> Path:
+    """The verified file of the shipped model ``name`` (sha256 checked)."""
+    if name not in MODELS:
+        raise KeyError(f"unknown model {name!r}: the zoo has {sorted(MODELS)}")
+    entry = MODELS[name]
+    if kind is not None and entry.kind != kind:
+        raise ValueError(f"{name!r} is a {entry.kind}, not a {kind}")
+    path = artifacts_root(root) / entry.folder / entry.file
+    if not path.is_file():
+        raise FileNotFoundError(f"shipped model {name!r} not found at {path}")
+    _verify_sha256(path, entry.sha256, what=f"shipped model {name!r}")
+    return path
+
+
+def _verify_sha256(path: Path, expected: str, *, what: str) -> None:
+    actual = file_sha256(path)
+    if actual != expected:
+        raise ValueError(
+            f"{what}: {path} has sha256 {actual[:12]}, the registry expects {expected[:12]} "
+            "(a changed or corrupt file; re-fetch it, or re-export and update embodyrl.zoo)"
+        )
+
+
+def resolve(name_or_path: str | os.PathLike, kind: str | None = None) -> Path:
+    """A zoo name -> its verified file; any other string is taken as a path."""
+    if isinstance(name_or_path, str) and name_or_path in MODELS:
+        return model_path(name_or_path, kind=kind)
+    return Path(name_or_path)
+
+
+def load_policy(name: str, root: str | os.PathLike | None = None):
+    """(the shipped URMA actor in eval mode, its checkpoint dict)."""
+    from embodyrl.modules.loading import load_policy as _load
+
+    return _load(model_path(name, root, kind="policy"))
+
+
+def load_adapter(name: str, root: str | os.PathLike | None = None):
+    """(the shipped adapter in eval mode, its checkpoint dict)."""
+    from embodyrl.modules.adapters import load_adapter as _load
+
+    return _load(model_path(name, root, kind="adapter"))
+
+
+def load_adaptive_policy(
+    policy: str, adapter: str, root: str | os.PathLike | None = None, **kwargs
+):
+    """(the adaptive policy: shipped adapter -> shipped base policy, its states)."""
+    from embodyrl.modules.adaptive_policy import load_adaptive_policy as _load
+
+    return _load(
+        model_path(policy, root, kind="policy"), model_path(adapter, root, kind="adapter"), **kwargs
+    )

@@ -1,0 +1,34 @@
+"""Write the runs table's data (``runs.json``) from artifact folders and print the table.
+
+python experiments/runs_table/run.py artifacts/ppo_urma_nominal artifacts/ppo_urma_embodiment_v1 \
+    artifacts/ppo_urma_base_wip --out artifacts/base_policy_runs/runs.json
+
+``python recipes/render_results.py`` then fills docs/results.md's ``runs:runs`` section from it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from table import run_rows, runs_lines
+
+from embodyrl.io import atomic_write
+
+
+def main(argv: list[str] | None = None) -> Path:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("artifacts", nargs="+", type=Path, help="artifact folders (table order)")
+    parser.add_argument("--out", type=Path, required=True, help="the runs.json to write")
+    args = parser.parse_args(argv)
+    data = run_rows(args.artifacts)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    atomic_write(args.out, json.dumps(data, indent=2) + "\n")
+    print("\n".join(runs_lines(data)))
+    print(f"\nwrote {args.out}")
+    return args.out
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,145 @@
+"""Pipelines: stages expand and validate, chain their outputs, and a kill in stage k resumes
+stage k (finished stages are not run again); the adapter pipeline runs RMA's second round."""
+
+from __future__ import annotations
+
+import contextlib
+import json
+
+import pytest
+import torch
+
+from embodyrl.checkpoint import load_checkpoint
+from embodyrl.training.pipeline import (
+    PIPELINE_STATE,
+    default_runners,
+    expand_stages,
+    pipeline_spec,
+    quickstart_wanted,
+    run_pipeline,
+)
+from embodyrl.training.ppo import PPOTrainer
+
+
+@pytest.fixture(autouse=True)
+def _restore_torch_threads():
+    threads = torch.get_num_threads()
+    yield
+    torch.set_num_threads(threads)
+
+
+def test_the_shipped_pipelines_expand_and_chain_their_stages():
+    base = expand_stages(pipeline_spec("base_policy"))
+    assert [s.name for s in base][0] == "nominal" and base[-1].name == "base_trim"
+    assert len(base) == 8 and base[0].uses == {}
+    assert all(s.uses == {"init_from": p.name} for p, s in zip(base, base[1:], strict=False))
+    latent = [(s.name, s.uses) for s in expand_stages(pipeline_spec("adapter_latent"))]
+    assert latent == [
+        ("collect_r1", {}),
+        ("train_r1", {"dataset": "collect_r1"}),
+        ("collect_r2", {"adapter": "train_r1"}),
+        ("train_r2", {"dataset": ["collect_r1", "collect_r2"], "init_from": "train_r1"}),
+    ]
+    explicit = expand_stages(pipeline_spec("adapter_explicit"))  # round_data=reuse
+    assert [s.name for s in explicit] == ["collect_r1", "train_r1", "train_r2"]
+    assert explicit[-1].uses == {"dataset": ["collect_r1"], "init_from": "train_r1"}
+
+
+@pytest.mark.parametrize(
+    ("spec", "match"),
+    [
+        ({"stages": []}, "pipeline.stages"),
+        ({"stages": [{"overrides": []}]}, r"pipeline.stages\[0\]"),
+        ({"stages": [{"name": "a", "recipe": "collect"}]}, r"stages\[0\].recipe"),
+        ({"rounds": 0}, "pipeline.rounds=0"),
+        ({"rounds": 2, "round_data": "more"}, "pipeline.round_data='more'"),
+        ({"collect": "trajectories=4"}, "pipeline.collect"),
+    ],
+)
+def test_bad_pipeline_configs_are_refused_naming_the_key(spec, match):
+    with pytest.raises(ValueError, match=match):
+        expand_stages(spec)
+
+
+def test_an_unknown_pipeline_name_lists_the_known_ones():
+    with pytest.raises(ValueError, match="base_policy"):
+        pipeline_spec("base_polcy")
+
+
+def test_no_arguments_and_no_dataset_mean_the_quick_start(tmp_path):
+    assert quickstart_wanted({"dataset": str(tmp_path / "none")}, [])
+    assert not quickstart_wanted({"dataset": str(tmp_path)}, [])  # a dataset is there
+    assert not quickstart_wanted({"dataset": str(tmp_path / "none")}, ["threads=2"])
+
+
+def test_a_kill_in_stage_two_resumes_stage_two(tmp_path, monkeypatch):
+    spec = {**pipeline_spec("smoke"), "run_dir": str(tmp_path / "p")}
+    real, killed = default_runners()["ppo_urma"], []
+    original = PPOTrainer._learn
+
+    def kill_once(cfg, stage_dir):
+        if stage_dir.name != "2_second" or killed:
+            return real(cfg, stage_dir)
+        killed.append(True)
+        calls = []
+
+        def learn(self, data):
+            calls.append(1)
+            if len(calls) == 2:
+                raise KeyboardInterrupt  # mid stage 2, after its first checkpoint
+            return original(self, data)
+
+        monkeypatch.setattr(PPOTrainer, "_learn", learn)
+        try:
+            return real(cfg, stage_dir)
+        finally:
+            monkeypatch.setattr(PPOTrainer, "_learn", original)
+
+    runners = {"ppo_urma": kill_once}
+    with contextlib.suppress(KeyboardInterrupt):  # the trainer may save and re-raise
+        assert run_pipeline(spec, runners, progress=lambda _: None) is None
+    run = tmp_path / "p"
+    assert json.loads((run / PIPELINE_STATE).read_text())["done"] == ["first"]
+    first = run / "1_first" / "checkpoints" / "latest.pt"
+    stamp = first.stat().st_mtime_ns
+    assert (
+        load_checkpoint(run / "2_second" / "checkpoints" / "latest.pt")["counters"]["frames"] < 192
+    )
+
+    lines: list[str] = []
+    out = run_pipeline(spec, runners, progress=lines.append)
+    assert out == run / "3_third" / "checkpoints" / "latest.pt"
+    assert first.stat().st_mtime_ns == stamp  # stage 1 was not run again
+    second = load_checkpoint(run / "2_second" / "checkpoints" / "latest.pt")
+    assert second["counters"]["frames"] == 192 and second["counters"]["resumes"] == 1
+    assert second["init_from"] == str(first)
+    third = load_checkpoint(out)
+    assert third["init_from"] == str(run / "2_second" / "checkpoints" / "latest.pt")
+    assert third["counters"]["frames"] == 256
+    assert any("stage 1/3 first" in line and line.endswith("done") for line in lines)
+    assert any("stage 3/3 third" in line for line in lines)
+    state = json.loads((run / PIPELINE_STATE).read_text())
+    assert state["done"] == ["first", "second", "third"]
+    assert "init_from=" in state["commands"]["third"]
+
+
+def test_a_folder_of_another_pipeline_is_refused(tmp_path):
+    run = tmp_path / "p"
+    run.mkdir()
+    (run / PIPELINE_STATE).write_text(json.dumps({"stages": ["x"], "done": []}))
+    spec = {**pipeline_spec("smoke"), "run_dir": str(run)}
+    with pytest.raises(ValueError, match="its own pipeline.run_dir"):
+        run_pipeline(spec, progress=lambda _: None)
+
+
+def test_the_adapter_pipeline_runs_the_second_round_on_the_union(tmp_path):
+    spec = {**pipeline_spec("adapter_smoke"), "run_dir": str(tmp_path / "a")}
+    best = run_pipeline(spec, progress=lambda _: None)
+    assert best == tmp_path / "a" / "4_train_r2" / "best.pt"
+    state = load_checkpoint(best)
+    datasets = state["config"]["dataset"]
+    assert datasets == [str(tmp_path / "a" / "1_collect_r1"), str(tmp_path / "a" / "3_collect_r2")]
+    assert state["config"]["init_from"] == str(tmp_path / "a" / "2_train_r1" / "best.pt")
+    card = json.loads((tmp_path / "a" / "3_collect_r2" / "card.json").read_text())
+    assert card["config"]["policy"] == "adaptive"
+    assert card["adapter"]["path"] == str(tmp_path / "a" / "2_train_r1" / "best.pt")

@@ -1,0 +1,86 @@
+"""The shipped models: the registry's digests match the files, names load (policy, adapter,
+the composed adaptive policy), a changed file is refused, and artifacts/ stays small."""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+from pathlib import Path
+
+import pytest
+import torch
+
+from embodyrl import zoo
+from embodyrl.inference import is_inference
+from embodyrl.io import file_sha256
+
+ROOT = Path(__file__).resolve().parents[2]
+SHIPPED = {"nominal_policy", "base_policy", "adapter_explicit", "adapter_latent"}
+
+
+def test_registry_names_the_four_shipped_models_with_their_digests():
+    assert set(zoo.MODELS) == SHIPPED
+    for name, entry in zoo.MODELS.items():
+        path = ROOT / "artifacts" / entry.folder / entry.file
+        assert file_sha256(path) == entry.sha256, name
+        assert is_inference(torch.load(path, weights_only=True)), name
+
+
+def test_every_shipped_folder_has_its_card_files():
+    for name in SHIPPED:
+        folder = ROOT / "artifacts" / name
+        for f in (
+            "MODEL_CARD.md",
+            "eval.json",
+            "lineage.json",
+            "metrics.csv",
+            "learning_curve.png",
+        ):
+            assert (folder / f).is_file(), f"{name}/{f}"
+
+
+def test_load_policy_and_adapter_by_name():
+    policy, state = zoo.load_policy("base_policy")
+    assert not policy.training and "optimizer" not in state
+    adapter, astate = zoo.load_adapter("adapter_explicit")
+    assert astate["adapter_config"]["representation"] == "explicit"
+
+
+@pytest.mark.parametrize("adapter", ["adapter_explicit", "adapter_latent"])
+def test_shipped_adapters_compose_with_the_shipped_base_policy(adapter):
+    actor, states = zoo.load_adaptive_policy("base_policy", adapter)
+    assert states["adapter"]["base_policy"]["sha256"] == zoo.MODELS["base_policy"].sha256
+
+
+def test_unknown_name_wrong_kind_and_changed_file_are_refused(tmp_path):
+    with pytest.raises(KeyError, match="base_policy"):
+        zoo.model_path("base_polcy")
+    with pytest.raises(ValueError, match="is a adapter, not a policy"):
+        zoo.load_policy("adapter_explicit")
+    shutil.copytree(ROOT / "artifacts" / "base_policy", tmp_path / "base_policy")
+    with open(tmp_path / "base_policy" / "policy.pt", "ab") as f:
+        f.write(b"\0")
+    with pytest.raises(ValueError, match="sha256"):
+        zoo.load_policy("base_policy", root=tmp_path)
+
+
+def test_root_comes_from_the_environment(tmp_path, monkeypatch):
+    monkeypatch.setenv(zoo.ENV_VAR, str(tmp_path))
+    assert zoo.artifacts_root() == tmp_path
+    with pytest.raises(FileNotFoundError, match="not found"):
+        zoo.model_path("base_policy")
+
+
+def tracked_artifacts() -> list[Path]:
+    out = subprocess.run(["git", "ls-files", "artifacts"], cwd=ROOT, capture_output=True,
+                         text=True, check=True).stdout.split()  # fmt: skip
+    return [ROOT / p for p in out if (ROOT / p).is_file()]
+
+
+def test_artifacts_stay_within_budget():
+    files = tracked_artifacts()
+    if not files:
+        pytest.skip("not a git checkout")
+    assert sum(p.stat().st_size for p in files) <= 25 * 2**20
+    assert {p.relative_to(ROOT / "artifacts").parts[0] for p in files} <= SHIPPED | {"paper_eval"}
+    assert all(p.stat().st_size <= 1_000_000 for p in files if p.suffix == ".gif")
