@@ -5,6 +5,12 @@ side replays exactly the states and controls the env produced (same contacts, sa
 (env / bare) is what the env costs over the physics limit. Target: ratio >= 0.7 at N = 1024.
 
     python benchmarks/env_throughput.py [--num-envs 1024 4096] [--steps 100]
+
+With ``--backend warp`` it measures ``Go2Env`` on MuJoCo Warp against ``Go2Env`` on the C
+engine at the same N in the same run (ratio warp / cpu), and the Warp env against its bare
+backend (ratio env / bare). On Warp's CPU device (single-threaded) use small N:
+
+    python benchmarks/env_throughput.py --backend warp --warp-device cpu --num-envs 4 16 --steps 20
 """
 
 from __future__ import annotations
@@ -14,7 +20,8 @@ import time
 
 import torch
 
-from embodyrl.envs import Go2Env
+from embodyrl.envs import Go2Env, Go2EnvConfig
+from embodyrl.robots.go2 import constants as go2
 
 
 def env_steps_per_s(env: Go2Env, steps: int) -> tuple[float, list]:
@@ -38,13 +45,55 @@ def bare_steps_per_s(env: Go2Env, calls: list) -> float:
     return len(calls) * env.num_envs / (time.perf_counter() - start)
 
 
+def warp_bare_steps_per_s(env: Go2Env, steps: int) -> float:
+    """The Warp backend alone, holding the home pose (no env work around the physics)."""
+    ctrl = torch.tensor(go2.HOME_POSE, device=env.sim.device).expand(env.num_envs, -1)
+    env.sim.step(ctrl)
+    start = time.perf_counter()
+    for _ in range(steps):
+        env.sim.step(ctrl)
+    if torch.cuda.is_available():
+        torch.cuda.synchronize()  # the launches are asynchronous: wait for them
+    return steps * env.num_envs / (time.perf_counter() - start)
+
+
+def compare_warp(num_envs: list[int], steps: int, repeats: int, device: str) -> None:
+    """Go2Env on Warp against Go2Env on the C engine, and against its bare backend."""
+    print(f"warp device: {device}")
+    head = ("N", "cpu env/s", "warp env/s", "warp bare/s", "warp/cpu", "env/bare")
+    print(" ".join(f"{h:>{w}}" for h, w in zip(head, (6, 10, 11, 12, 9, 9), strict=True)))
+    for n in num_envs:
+        cpu = Go2Env(num_envs=n, seed=0)
+        warp = Go2Env(num_envs=n, seed=0, cfg=Go2EnvConfig(backend="warp", warp_device=device))
+        cpu_best = warp_best = bare_best = 0.0
+        for _ in range(repeats):
+            cpu_best = max(cpu_best, env_steps_per_s(cpu, steps)[0])
+            warp.rollout(2, break_when_any_done=False)
+            start = time.perf_counter()
+            warp.rollout(steps, break_when_any_done=False)
+            warp_best = max(warp_best, steps * n / (time.perf_counter() - start))
+            bare_best = max(bare_best, warp_bare_steps_per_s(warp, steps))
+        print(
+            f"{n:>6} {cpu_best:>10.0f} {warp_best:>11.0f} {bare_best:>12.0f} "
+            f"{warp_best / cpu_best:>9.2f} {warp_best / bare_best:>9.2f}"
+        )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--num-envs", type=int, nargs="+", default=[1024, 4096])
+    parser.add_argument("--num-envs", type=int, nargs="+", default=None)
     parser.add_argument("--steps", type=int, default=100)
     parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--backend", choices=["mujoco_cpu", "warp"], default="mujoco_cpu")
+    parser.add_argument("--warp-device", default="cuda", help="cpu | cuda | cuda:K")
     args = parser.parse_args()
     torch.set_num_threads(1)  # the physics threads own the cores; torch ops here are tiny
+    if args.backend == "warp":
+        small = args.warp_device == "cpu"  # Warp's CPU device is single-threaded
+        default = [4, 16] if small else [1024, 4096, 16384]
+        compare_warp(args.num_envs or default, args.steps, args.repeats, args.warp_device)
+        return
+    args.num_envs = args.num_envs or [1024, 4096]
     print(f"{'N':>6} {'env steps/s':>12} {'bare steps/s':>13} {'ratio':>6}")
     for n in args.num_envs:
         env = Go2Env(num_envs=n, seed=0)

@@ -6,6 +6,11 @@ and the learner step time with and without bfloat16 autocast, all measured in on
 Overrides use the recipe's Hydra syntax (e.g. ``num_envs=512 ppo.epochs=3``), so the numbers
 describe exactly the configuration the recipe trains with; the default is ``preset=nominal``,
 what ``make train`` runs (``preset=smoke`` etc. replace it). Target: ratio >= 0.5.
+
+``--backend warp`` measures the same configuration on MuJoCo Warp and on the C engine in one
+run and adds the ratios warp / cpu (on Warp's CPU device only at small ``num_envs``):
+
+    python benchmarks/ppo_throughput.py --backend warp --warp-device cpu num_envs=8 steps_per_env=8
 """
 
 from __future__ import annotations
@@ -13,6 +18,7 @@ from __future__ import annotations
 import argparse
 import tempfile
 import time
+from dataclasses import dataclass
 
 import torch
 from hydra import compose, initialize_config_dir
@@ -66,38 +72,59 @@ def learner_step_s(trainer: PPOTrainer, data, bf16: bool, repeats: int = 3) -> f
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--iterations", type=int, default=3)
+    parser.add_argument("--backend", choices=["mujoco_cpu", "warp"], default="mujoco_cpu")
+    parser.add_argument("--warp-device", default="cuda", help="cpu | cuda | cuda:K")
     parser.add_argument("overrides", nargs="*")
     args = parser.parse_args()
     overrides = ["preset=nominal", "logging.wandb_mode=disabled", "eval.every=0", *args.overrides]
+    if args.backend == "warp":
+        warp = [*overrides, "++env.backend=warp", f"++env.warp_device={args.warp_device}"]
+        cpu, gpu = measure(overrides, args.iterations), measure(warp, args.iterations)
+        print(f"== C engine (mujoco_cpu)\n{cpu.text}")
+        print(f"== MuJoCo Warp on {args.warp_device}\n{gpu.text}")
+        for name, rate in gpu.rates.items():
+            print(f"{name} warp / cpu: {rate / cpu.rates[name]:.2f}")
+        return
+    print(measure(overrides, args.iterations).text)
+
+
+@dataclass
+class Measured:
+    """The report of one configuration and its rates (frames/s by name)."""
+
+    text: str
+    rates: dict[str, float]
+
+
+def measure(overrides: list[str], iterations: int) -> Measured:
+    """Every number of the module docstring for the recipe config with ``overrides``."""
     with initialize_config_dir(CONFIG_DIR, version_base="1.3"):
         cfg = compose("ppo_urma", overrides=overrides)
     with tempfile.TemporaryDirectory() as run_dir:
         trainer = PPOTrainer(cfg, run_dir)
         env_fps = env_only_fps(trainer, cfg.steps_per_env * 2)
-        e2e_fps, collect_fps, learn_s = ppo_fps(trainer, args.iterations)
+        e2e_fps, collect_fps, learn_s = ppo_fps(trainer, iterations)
         with torch.no_grad():
             batch = trainer.env.rollout(cfg.steps_per_env, trainer.actor, break_when_any_done=False)
         fp32_s = learner_step_s(trainer, batch, bf16=False)
         bf16_s = learner_step_s(trainer, batch, bf16=True)
         trainer.logger.close()
     frames = cfg.num_envs * cfg.steps_per_env
-    print(
+    lines = [
         f"config: num_envs={cfg.num_envs} steps_per_env={cfg.steps_per_env} "
         f"epochs={cfg.ppo.epochs} minibatches={cfg.ppo.minibatches} "
-        f"threads={torch.get_num_threads()}"
-    )
-    print(f"env-only frames/s        {env_fps:10.0f}")
-    print(f"collect frames/s         {collect_fps:10.0f}")
-    print(f"PPO end-to-end frames/s  {e2e_fps:10.0f}")
-    print(f"ratio (PPO / env-only)   {e2e_fps / env_fps:10.2f}")
-    print(
+        f"threads={torch.get_num_threads()}",
+        f"env-only frames/s        {env_fps:10.0f}",
+        f"collect frames/s         {collect_fps:10.0f}",
+        f"PPO end-to-end frames/s  {e2e_fps:10.0f}",
+        f"ratio (PPO / env-only)   {e2e_fps / env_fps:10.2f}",
         f"per iteration: collect {frames / collect_fps:.2f} s, learn {learn_s:.2f} s "
-        f"({learn_s / (frames / collect_fps + learn_s):.0%} of the loop)"
-    )
-    print(
+        f"({learn_s / (frames / collect_fps + learn_s):.0%} of the loop)",
         f"learner step ({frames} frames): float32 {fp32_s:.2f} s, bf16 autocast {bf16_s:.2f} s, "
-        f"bf16 speed-up {fp32_s / bf16_s:.2f}x"
-    )
+        f"bf16 speed-up {fp32_s / bf16_s:.2f}x",
+    ]
+    rates = {"env-only frames/s": env_fps, "PPO end-to-end frames/s": e2e_fps}
+    return Measured("\n".join(lines), rates)
 
 
 if __name__ == "__main__":
