@@ -14,6 +14,7 @@ from typing import Any
 
 from tensordict.nn import TensorDictModuleBase
 
+from embodyrl.eval.change import summarize_split
 from embodyrl.eval.descriptions import TRUE, description_name, probe_policy
 from embodyrl.eval.estimates import ADAPTIVE, AdaptiveProbe, estimate_metrics, summarize_estimates
 from embodyrl.eval.locomotion import evaluate_trials
@@ -22,7 +23,7 @@ from embodyrl.eval.rollout import base_go2
 from embodyrl.eval.video import playback_fps, record_episode
 from embodyrl.logging import write_gif
 from embodyrl.tasks.band import EvaluationBand
-from embodyrl.tasks.condition_env import make_condition_env
+from embodyrl.tasks.condition_env import change_index, make_condition_env
 from embodyrl.tasks.conditions import Condition, resolve_conditions
 
 ResultCallback = Callable[[str, str, dict[str, Any]], None]
@@ -90,7 +91,8 @@ def evaluate_conditions(
                 fed, keep = adaptive.fed(), adaptive.keys
             else:
                 fed, keep = probe_policy(policy, name, env_cfg), ()
-            per_trial = evaluate_trials(env, fed, num_steps, rule, keep=keep)
+            split = change_index(group[0], env_cfg)
+            per_trial = evaluate_trials(env, fed, num_steps, rule, keep=keep, split_at=split)
             if keep:
                 kept, fail_step = per_trial.pop("kept"), per_trial["fail_step"]
                 per_trial = per_trial.update(estimate_metrics(kept, fail_step, adaptive.columns))
@@ -99,6 +101,8 @@ def evaluate_conditions(
             for i, cond in enumerate(group):
                 rows = per_trial[i * trials : (i + 1) * trials]
                 summary = summarize(rows, dt)
+                if split is not None:
+                    summary.update(summarize_split(rows, split, dt))
                 if keep:
                     summary.update(summarize_estimates(rows))
                 results[cond.name][name] = summary

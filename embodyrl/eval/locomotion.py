@@ -10,6 +10,7 @@ from tensordict.nn import TensorDictModuleBase
 from torchrl.envs import EnvBase
 from torchrl.envs.utils import ExplorationType
 
+from embodyrl.eval.change import split_metrics
 from embodyrl.eval.metrics import FailureRule, summarize, trial_metrics
 from embodyrl.eval.rollout import base_go2, run_trials
 
@@ -33,13 +34,19 @@ def evaluate_trials(
     rule: FailureRule | None = None,
     exploration: ExplorationType = ExplorationType.DETERMINISTIC,
     keep: Sequence[NestedKey] = (),
+    split_at: int | None = None,
 ) -> TensorDict:
     """Per-trial metrics [N] (:func:`~embodyrl.eval.metrics.trial_metrics`), one trial per env;
-    with ``keep``, also ``"kept"`` [N, T]: those keys of every step, for metrics of their own."""
+    with ``keep``, also ``"kept"`` [N, T]: those keys of every step, for metrics of their own;
+    with ``split_at`` (a change's first step), also the metrics before and after it
+    (:func:`~embodyrl.eval.change.split_metrics`)."""
     go2 = base_go2(env)
     steps = episode_steps(env, num_steps)
     traj = run_trials(env, policy, steps, exploration=exploration, keep=keep)
     per_trial = trial_metrics(traj, go2.dt, go2.cfg.rewards, rule)
+    if split_at is not None:
+        fail_step = per_trial["fail_step"]
+        per_trial.update(split_metrics(traj, split_at, fail_step, go2.dt, go2.cfg.rewards, rule))
     if keep:
         per_trial["kept"] = traj["steps"].select(*keep)
     return per_trial

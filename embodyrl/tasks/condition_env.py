@@ -4,7 +4,9 @@ Env ``c * trials + i`` is trial ``i`` of the ``c``-th condition. Every randomisa
 fixed per env (so trials do not drift across auto-resets): the condition's value where it sets
 one, else the band's draw for trial ``i``, else the term's nominal value. A fixed command uses
 the env's own ``CommandConfig`` (range low == high on every axis, no resampling, no zero
-commands), so no extra machinery is needed.
+commands), so no extra machinery is needed. A condition's ``change`` becomes an
+:class:`~embodyrl.embodiment.schedule.EmbodimentChange` of its own envs; a ``joint_limit_scale``
+change given per leg keeps the condition's other legs (``{FR: 0.1}`` on ``{RL: 0.0}``: both).
 """
 
 from __future__ import annotations
@@ -15,8 +17,11 @@ from typing import Any
 import torch
 from torchrl.envs import TransformedEnv
 
-from embodyrl.config_utils import to_plain
+from embodyrl.config_utils import dataclass_from_dict, to_plain
+from embodyrl.embodiment.schedule import EmbodimentChange
 from embodyrl.embodiment.terms import STATE_TERMS, TERM_WIDTH, default_terms, fixed_tensor
+from embodyrl.envs import Go2EnvConfig
+from embodyrl.robots.go2 import SIM_DT
 from embodyrl.tasks.band import EvaluationBand
 from embodyrl.tasks.conditions import Condition, resolve_conditions
 from embodyrl.tasks.factory import make_env
@@ -60,10 +65,56 @@ def _term_rows(
     return torch.full((trials, TERM_WIDTH[name]), default_terms()[name].nominal)
 
 
+def control_dt(env_cfg: Mapping[str, Any] | None) -> float:
+    """Seconds per control step of an env built from ``env_cfg`` (overrides of Go2EnvConfig)."""
+    return SIM_DT * dataclass_from_dict(Go2EnvConfig, env_cfg, "env").n_substeps
+
+
+def change_index(condition: Condition, env_cfg: Mapping[str, Any] | None) -> int | None:
+    """The 0-based control step that first runs ``condition``'s change (None: no change);
+    it must lie inside the episode, after its first step."""
+    if condition.change is None:
+        return None
+    cfg = dataclass_from_dict(Go2EnvConfig, env_cfg, "env")
+    index = condition.change.index(control_dt(env_cfg))
+    if not 1 <= index < cfg.episode_length:
+        raise ValueError(
+            f"condition {condition.name!r}: change.at_s={condition.change.at_s} is control step "
+            f"{index}; it must lie in [1, {cfg.episode_length}) (the episode length)"
+        )
+    return index
+
+
+def _change_values(condition: Condition) -> dict[str, Any]:
+    values = dict(condition.change.values)
+    legs, base = values.get("joint_limit_scale"), condition.embodiment.get("joint_limit_scale")
+    if isinstance(legs, Mapping) and isinstance(base, Mapping):
+        values["joint_limit_scale"] = {**base, **legs}
+    return values
+
+
+def condition_schedule(
+    conditions: Sequence[Condition], trials: int, index: int | None
+) -> list[EmbodimentChange]:
+    """One change per condition that has one, on its own envs, first run at step ``index``."""
+    return [
+        EmbodimentChange(
+            index + 1, torch.arange(c * trials, (c + 1) * trials), **_change_values(cond)
+        )
+        for c, cond in enumerate(conditions)
+        if cond.change is not None
+    ]
+
+
 def condition_randomization(
-    conditions: Sequence[Condition], trials: int, seed: int, band: EvaluationBand | None
+    conditions: Sequence[Condition],
+    trials: int,
+    seed: int,
+    band: EvaluationBand | None,
+    change_at: int | None = None,
 ) -> dict[str, Any]:
-    """Keyword arguments of ``EmbodimentRandomization`` for the stacked conditions."""
+    """Keyword arguments of ``EmbodimentRandomization`` for the stacked conditions; their
+    changes (if any) first run at control step ``change_at`` (:func:`change_index`)."""
     draws = band.draw(trials, seed) if band is not None else {}
     terms: dict[str, Any] = {
         name: {
@@ -74,7 +125,12 @@ def condition_randomization(
     }
     push = any(c.push for c in conditions) or (band is not None and band.pushes)
     terms["push"] = {"enabled": push}
-    return {"terms": terms, "curriculum": None}
+    out: dict[str, Any] = {"terms": terms, "curriculum": None}
+    if any(c.change is not None for c in conditions):
+        if change_at is None:
+            raise ValueError("conditions with a change need change_at (see change_index)")
+        out["schedule"] = condition_schedule(conditions, trials, change_at)
+    return out
 
 
 def make_condition_env(
@@ -106,8 +162,16 @@ def make_condition_env(
             f"({sorted(keys, key=str)}); only conditions with one command share an env"
         )
     cfg = condition_env_cfg(conds[0], env_cfg, band)
-    randomization = condition_randomization(conds, trials, seed, band)
+    index = change_index(conds[0], cfg)
+    randomization = condition_randomization(conds, trials, seed, band, index)
     return make_env(len(conds) * trials, seed, cfg, randomization, nthread=nthread)
 
 
-__all__ = ["condition_env_cfg", "condition_randomization", "make_condition_env"]
+__all__ = [
+    "change_index",
+    "condition_env_cfg",
+    "condition_randomization",
+    "condition_schedule",
+    "control_dt",
+    "make_condition_env",
+]

@@ -10,6 +10,8 @@ Every key other than ``name``, ``command`` and ``push`` names a randomisation te
 one value per slot, or ``{leg: value}`` for ``joint_limit_scale``). ``command`` is
 ``{vx, vy, yaw_rate}`` (m/s, m/s, rad/s; missing axes are 0), held for the whole episode, or
 ``random`` for the env's own command distribution. ``push: true`` turns random trunk pushes on.
+``change: {at_s: 5.0, joint_limit_scale: {FR: 0.1}}`` changes terms abruptly ``at_s`` seconds
+into every episode (:class:`Change`; the physical terms and ``push``, a one-off (vx, vy) kick).
 
 Each YAML file is a *set* named after the file: ``conditions:`` lists definitions (mappings)
 and names of conditions defined in another file. :func:`resolve_conditions` expands set names,
@@ -27,13 +29,14 @@ from typing import Any
 import yaml
 
 from embodyrl.config_utils import to_plain
+from embodyrl.embodiment.schedule import CHANGEABLE_TERMS
 from embodyrl.embodiment.terms import STATE_TERMS, fixed_tensor
 from embodyrl.paths import config_dir
 
 #: Where the standard condition sets live (one YAML file per set; package data when installed).
 CONDITIONS_DIR = config_dir() / "conditions"
 
-_RESERVED = ("name", "command", "push")
+_RESERVED = ("name", "command", "push", "change")
 _AXES = ("vx", "vy", "yaw_rate")
 
 
@@ -49,6 +52,23 @@ class Command:
         return (self.vx, self.vy, self.yaw_rate)
 
 
+@dataclass(frozen=True)
+class Change:
+    """An abrupt change ``at_s`` seconds into every episode: term name -> value (the units of
+    :func:`~embodyrl.embodiment.terms.fixed_tensor`). The control step that starts at
+    ``at_s`` is the first to run with it; the body stays changed until the episode ends."""
+
+    at_s: float
+    values: dict[str, Any]
+
+    def index(self, dt: float) -> int:
+        """The 0-based index of the first control step run with the change (``at_s / dt``)."""
+        return int(round(self.at_s / dt))
+
+    def as_config(self) -> dict[str, Any]:
+        return {"at_s": self.at_s, **to_plain(self.values)}
+
+
 @dataclass
 class Condition:
     """One evaluation setting.
@@ -58,17 +78,21 @@ class Condition:
         embodiment: term name -> fixed value (see :func:`~embodyrl.embodiment.terms.fixed_tensor`).
         command: the fixed command, or None for random commands from the env's ranges.
         push: random trunk pushes during the episode.
+        change: an abrupt mid-episode change, or None.
     """
 
     name: str
     embodiment: dict[str, Any] = field(default_factory=dict)
     command: Command | None = None
     push: bool = False
+    change: Change | None = None
 
     @property
     def batch_key(self) -> tuple:
-        """Conditions with equal keys can share one env batch (same command and pushes)."""
-        return (None if self.command is None else self.command.as_tuple(), self.push)
+        """Conditions with equal keys can share one env batch (same command, pushes and change
+        time: metrics split at one step per batch)."""
+        key = (None if self.command is None else self.command.as_tuple(), self.push)
+        return key if self.change is None else (*key, self.change.at_s)
 
     def as_config(self) -> dict[str, Any]:
         """The condition as the mapping it is written as (for ``eval.json``)."""
@@ -76,6 +100,8 @@ class Condition:
         out["command"] = "random" if self.command is None else dataclasses.asdict(self.command)
         if self.push:
             out["push"] = True
+        if self.change is not None:
+            out["change"] = self.change.as_config()
         return out
 
 
@@ -97,6 +123,32 @@ def _parse_command(name: str, value: Any) -> Command | None:
         raise ValueError(
             f"condition {name!r}: command values must be numbers, got {value}"
         ) from None
+
+
+def _parse_change(name: str, value: Any) -> Change | None:
+    if value is None:
+        return None
+    allowed = f"a mapping with at_s (seconds > 0) and term values of {list(CHANGEABLE_TERMS)}"
+    if not isinstance(value, Mapping):
+        raise ValueError(f"condition {name!r}: change={value!r} is not allowed; use {allowed}")
+    at_s = value.get("at_s")
+    if isinstance(at_s, bool) or not isinstance(at_s, int | float) or not at_s > 0:
+        raise ValueError(
+            f"condition {name!r}: change.at_s={at_s!r} must be a number of seconds > 0"
+        )
+    values = {k: v for k, v in value.items() if k != "at_s"}
+    unknown = sorted(set(values) - set(CHANGEABLE_TERMS))
+    if unknown or not values:
+        raise ValueError(
+            f"condition {name!r}: change keys {unknown or '(none)'} are not allowed; "
+            f"give at_s and at least one of {list(CHANGEABLE_TERMS)}"
+        )
+    for term, v in values.items():
+        try:
+            fixed_tensor(term, v)
+        except (TypeError, ValueError) as e:
+            raise ValueError(f"condition {name!r}: change.{term}={v!r}: {e}") from None
+    return Change(float(at_s), values)
 
 
 def parse_condition(spec: Mapping[str, Any]) -> Condition:
@@ -125,7 +177,8 @@ def parse_condition(spec: Mapping[str, Any]) -> Condition:
             fixed_tensor(term, value)
         except (TypeError, ValueError) as e:
             raise ValueError(f"condition {name!r}: {e}") from None
-    return Condition(name, embodiment, _parse_command(name, spec["command"]), push)
+    command = _parse_command(name, spec["command"])
+    return Condition(name, embodiment, command, push, _parse_change(name, spec.get("change")))
 
 
 def load_library(
@@ -202,6 +255,7 @@ def resolve_conditions(
 
 __all__ = [
     "CONDITIONS_DIR",
+    "Change",
     "Command",
     "Condition",
     "load_library",
