@@ -15,10 +15,14 @@ seed: 0
 run_name: adapter_sl
 dataset: runs/datasets/embodiment  # a dataset directory, or a list of them (their union)
 base_policy: null           # base policy checkpoint: if given, must be the dataset's (sha256)
-resume: null                # run directory to continue (its latest.pt)
+resume: null                # run directory to continue (its latest.pt; its own config and budget:
+                            # only train.max_steps, train.max_minutes, threads, verify and
+                            # logging.wandb_mode may be given again)
 init_from: null             # adapter checkpoint to start from (weights, normalisers, sizes), e.g.
                             # RMA's round 2 on a policy=adaptive dataset of the same base policy
 threads: 1                  # torch threads: more lose badly on a shared CPU (see docs/adaptation.md)
+verify: true                # check every trajectory against the sha256 its collection recorded
+                            # (false: skip it, for a dataset too large to read once at start)
 
 adapter:                    # embodyrl.modules.adapters.AdapterConfig (CPU-sized defaults)
   representation: explicit  # explicit | latent

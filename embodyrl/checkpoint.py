@@ -7,6 +7,13 @@ could run) is refused before it runs, with a :class:`CheckpointError` that names
 Old checkpoints holding arbitrary objects load only through the explicit ``trusted=True``.
 ``CheckpointManager`` keeps ``ckpt_{iteration:06d}.pt`` files plus ``latest.pt``.
 
+Every checkpoint carries the sha256 of its own content (``content_sha256``: every tensor's
+bytes, dtype and shape and every plain value, in a fixed order; :func:`state_sha256`), and
+:func:`load_checkpoint` recomputes it: flipped bytes that still unpickle are a
+:class:`CheckpointError` naming both hashes (``verify=False`` skips the check). A file's own
+sha256 (what cards and the model registry record) is checked by
+:func:`embodyrl.io.verify_sha256`.
+
 Not ``torchrl.checkpoint.Checkpoint``: that writes a directory (or ZIP) of components with a
 JSON manifest, while runs, model cards and the committed ``artifacts/*/policy.pt`` use one
 ``torch.save`` dict per file. Process RNGs go through ``torchrl.checkpoint.GlobalRNGState``.
@@ -14,14 +21,17 @@ JSON manifest, while runs, model cards and the committed ``artifacts/*/policy.pt
 
 from __future__ import annotations
 
+import hashlib
 import os
 import pickle
 import re
 import shutil
 import zipfile
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import torch
 from torchrl.checkpoint import CheckpointError
 
@@ -32,19 +42,59 @@ __all__ = [
     "CheckpointManager",
     "load_checkpoint",
     "save_checkpoint",
+    "state_sha256",
 ]
 
 _CKPT_RE = re.compile(r"^ckpt_(\d+)\.pt$")
 LATEST = "latest.pt"
+DIGEST = "content_sha256"
+
+
+def _feed(h, obj: Any) -> None:
+    """Add ``obj`` to the hash ``h`` in a canonical form (tensors by their bytes)."""
+    if isinstance(obj, torch.Tensor):
+        t = obj.detach().cpu().contiguous()
+        h.update(f"T{t.dtype}{tuple(t.shape)};".encode())
+        if t.numel():
+            h.update(t.reshape(-1).view(torch.uint8).numpy().tobytes())
+    elif isinstance(obj, np.ndarray):
+        h.update(f"A{obj.dtype.str}{obj.shape};".encode())
+        h.update(np.ascontiguousarray(obj).tobytes())
+    elif isinstance(obj, Mapping):
+        h.update(f"D{len(obj)};".encode())
+        for key in sorted(obj, key=repr):
+            _feed(h, key)
+            _feed(h, obj[key])
+    elif isinstance(obj, list | tuple):
+        h.update(f"{'L' if isinstance(obj, list) else 'U'}{len(obj)};".encode())
+        for item in obj:
+            _feed(h, item)
+    elif isinstance(obj, str):
+        h.update(f"S{len(obj)};{obj}".encode())
+    elif isinstance(obj, bytes | bytearray):
+        h.update(f"B{len(obj)};".encode() + bytes(obj))
+    elif obj is None or isinstance(obj, bool | int | float | np.generic):
+        h.update(f"V{obj!r};".encode())
+    else:  # other objects (trusted loads only): their type
+        h.update(f"O{type(obj).__qualname__};".encode())
+
+
+def state_sha256(state: Mapping[str, Any]) -> str:
+    """sha256 of a checkpoint dict's content (its ``content_sha256`` entry left out)."""
+    h = hashlib.sha256()
+    _feed(h, {k: v for k, v in state.items() if k != DIGEST})
+    return h.hexdigest()
 
 
 def save_checkpoint(path: str | os.PathLike, state: dict) -> Path:
-    """Atomically ``torch.save`` ``state`` to ``path`` (parent directories are created).
+    """Atomically ``torch.save`` ``state`` with its ``content_sha256`` to ``path`` (parent
+    directories are created).
 
     An ``OSError`` (read-only folder, full disk) becomes one :class:`CheckpointError` naming
     the file; the previous file at ``path`` is untouched.
     """
     path = Path(path)
+    state = {**state, DIGEST: state_sha256(state)}
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         return atomic_write(path, lambda f: torch.save(state, f))
@@ -57,13 +107,19 @@ def save_checkpoint(path: str | os.PathLike, state: dict) -> Path:
 
 
 def load_checkpoint(
-    path: str | os.PathLike, map_location: Any = "cpu", *, trusted: bool = False
+    path: str | os.PathLike,
+    map_location: Any = "cpu",
+    *,
+    trusted: bool = False,
+    verify: bool = True,
 ) -> dict:
-    """Load a checkpoint dict safely (``torch.load(weights_only=True)``).
+    """Load a checkpoint dict safely (``torch.load(weights_only=True)``) and check its
+    ``content_sha256`` (``verify=False``: skip; checkpoints from before it have none).
 
     ``trusted=True`` unpickles anything (it can run code): only for old checkpoints from a
-    source you trust. Missing, empty, truncated or corrupt files and files that would need
-    ``trusted=True`` raise one error that names the file.
+    source you trust. Missing, empty, truncated or corrupt files, files whose content does not
+    match their recorded sha256 and files that would need ``trusted=True`` raise one error
+    that names the file.
     """
     path = Path(path)
     if not path.is_file():
@@ -86,6 +142,15 @@ def load_checkpoint(
         ) from None
     if not isinstance(state, dict):
         raise CheckpointError(f"checkpoint {path} holds a {type(state).__name__}, expected a dict")
+    recorded = state.pop(DIGEST, None)
+    if verify and recorded is not None:
+        actual = state_sha256(state)
+        if actual != recorded:
+            raise CheckpointError(
+                f"checkpoint {path} is corrupt: its content has sha256 {actual}, but "
+                f"{recorded} was recorded when it was saved (flipped or edited bytes); use "
+                "another checkpoint, or load it anyway with verify=False"
+            )
     return state
 
 

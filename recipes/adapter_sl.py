@@ -14,14 +14,13 @@ validation metrics printed.
 
 from __future__ import annotations
 
-from pathlib import Path
+import sys
 
 import hydra
-import torch
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
-from embodyrl.training.adapter_sl import train_adapter
+from embodyrl.training.adapter_sl import run_recipe
 from embodyrl.training.pipeline import pipeline_spec, quickstart_wanted, run_pipeline
 
 
@@ -29,17 +28,14 @@ from embodyrl.training.pipeline import pipeline_spec, quickstart_wanted, run_pip
 def main(cfg: DictConfig) -> None:
     plain = OmegaConf.to_container(cfg, resolve=True)
     plain.pop("hydra", None)
-    if plain.get("pipeline") or quickstart_wanted(plain, HydraConfig.get().overrides.task):
+    hydra_cfg = HydraConfig.get()
+    if plain.get("pipeline") or quickstart_wanted(plain, hydra_cfg.overrides.task):
         run_pipeline(plain.get("pipeline") or pipeline_spec("quickstart"))  # collect + train
         return
     plain.pop("pipeline", None)
-    if plain.get("threads"):
-        torch.set_num_threads(int(plain["threads"]))
-    resume = plain.get("resume")
-    run_dir = Path(resume) if resume else Path(HydraConfig.get().runtime.output_dir)
-    result = train_adapter(plain, run_dir)
-    for key, value in sorted(result.items()):
-        print(f"{key}: {value}")
+    status = run_recipe(plain, hydra_cfg.runtime.output_dir, list(hydra_cfg.overrides.task))
+    if status:
+        sys.exit(status)  # 130 / 143 / 129: stopped by a signal, after saving
 
 
 if __name__ == "__main__":

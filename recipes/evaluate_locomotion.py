@@ -14,7 +14,8 @@ python recipes/evaluate_locomotion.py checkpoint=<policy> adapter=<adapter>/best
                                      # recipes/adaptation_report.py)
 
 Every result is written to ``<run dir>/eval_partial.json`` as soon as it is ready, so an
-interrupted run keeps what it measured.
+interrupted run keeps what it measured. Conditions, videos, criteria and ``export_dir`` are
+checked before the first env step (:mod:`embodyrl.eval.checks`).
 """
 
 from __future__ import annotations
@@ -31,8 +32,13 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
 from embodyrl.config_utils import dataclass_from_dict, to_plain
+from embodyrl.eval.checks import (
+    check_condition_envs,
+    check_criteria_spec,
+    check_output_dir,
+    named_conditions,
+)
 from embodyrl.eval.conditions import (
-    as_conditions,
     check_criteria,
     evaluate_conditions,
     record_condition_videos,
@@ -41,6 +47,7 @@ from embodyrl.eval.descriptions import ADAPTIVE, LABELS, description_name
 from embodyrl.eval.estimates import load_adaptive_probe
 from embodyrl.eval.metrics import FailureRule
 from embodyrl.eval.shipped import card_defaults
+from embodyrl.io import file_sha256
 from embodyrl.modules.loading import load_policy
 from embodyrl.provenance import git_commit
 from embodyrl.reports.model_card import export_run, write_evaluation
@@ -74,7 +81,12 @@ def main(cfg: DictConfig) -> None:
     env_cfg = state["config"].get("env")
     band = None if cfg.band is None else dataclass_from_dict(EvaluationBand, cfg.band, "band")
     rule = dataclass_from_dict(FailureRule, cfg.failure, "failure")
-    conditions = as_conditions(to_plain(cfg.eval_conditions))
+    conditions = named_conditions("eval_conditions", cfg.eval_conditions)
+    video_conditions = named_conditions("videos", cfg.videos)
+    check_condition_envs("eval_conditions", conditions, env_cfg, band)
+    check_condition_envs("videos", video_conditions, env_cfg, band)
+    check_criteria_spec(cfg.criteria)
+    check_output_dir("export_dir", cfg.export_dir)
     descriptions = [description_name(d) for d in to_plain(cfg.descriptions)]
     adaptive = None
     if cfg.adapter:
@@ -89,6 +101,7 @@ def main(cfg: DictConfig) -> None:
         "commit": git_commit(),
         "checkpoint": str(cfg.checkpoint),
         "checkpoint_md5": hashlib.md5(Path(cfg.checkpoint).read_bytes()).hexdigest(),
+        "checkpoint_sha256": file_sha256(cfg.checkpoint),
         "trials": cfg.trials,
         "seed": cfg.seed,
         "descriptions": descriptions,
@@ -100,6 +113,7 @@ def main(cfg: DictConfig) -> None:
         protocol["adapter"] = {
             "checkpoint": str(cfg.adapter),
             "checkpoint_md5": hashlib.md5(Path(cfg.adapter).read_bytes()).hexdigest(),
+            "checkpoint_sha256": file_sha256(cfg.adapter),
             "config": states["adapter"]["adapter_config"],
             "features": states["adapter"].get("features"),
             "body": cfg.adapter_body,
@@ -132,7 +146,7 @@ def main(cfg: DictConfig) -> None:
     try:
         videos = record_condition_videos(
             policy,
-            as_conditions(to_plain(cfg.videos)),
+            video_conditions,
             out_dir,
             num_steps=cfg.video_steps,
             seed=cfg.seed,

@@ -172,3 +172,38 @@ def test_keep_every_keeps_milestones_for_good_beside_the_last_few(tmp_path):
     assert kept == [0, 40, 80, 90, 100]
     with pytest.raises(ValueError, match="keep_every must be >= 1"):
         CheckpointManager(tmp_path, keep_every=0)
+
+
+def _flip_a_byte_of(path, tensor: torch.Tensor) -> None:
+    """Flip one byte inside ``tensor``'s stored bytes (the zip record stays readable)."""
+    data = bytearray(path.read_bytes())
+    at = data.find(tensor.numpy().tobytes())
+    assert at >= 0
+    data[at + 101] ^= 0x01
+    path.write_bytes(bytes(data))
+
+
+def test_flipped_bytes_that_still_load_are_refused_naming_both_hashes(tmp_path):
+    weights = torch.arange(1000, dtype=torch.float32) + 0.5
+    path = save_checkpoint(tmp_path / "w.pt", {"weights": weights, "step": 3})
+    assert set(load_checkpoint(path)) == {"weights", "step"}  # the digest is not an entry
+    _flip_a_byte_of(path, weights)
+    with pytest.raises(CheckpointError, match=r"w\.pt is corrupt: its content has sha256 \w{64}"):
+        load_checkpoint(path)
+    with pytest.raises(CheckpointError, match=r"but \w{64} was recorded when it was saved"):
+        load_checkpoint(path)
+    changed = load_checkpoint(path, verify=False)["weights"]  # on request, as it is
+    assert int((changed != weights).sum()) == 1
+
+
+def test_a_file_hash_recorded_elsewhere_is_verified_naming_both(tmp_path):
+    from embodyrl.io import file_sha256, verify_sha256
+
+    path = save_checkpoint(tmp_path / "m.pt", {"x": torch.ones(3)})
+    good = file_sha256(path)
+    assert verify_sha256(path, good, what="model m") == good
+    path.write_bytes(path.read_bytes() + b"\0")
+    with pytest.raises(ValueError, match=rf"model m: .*m\.pt has sha256 \w{{64}}, but {good}"):
+        verify_sha256(path, good, what="model m")
+    with pytest.raises(FileNotFoundError, match="model m"):
+        verify_sha256(tmp_path / "missing.pt", good, what="model m")

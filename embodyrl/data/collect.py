@@ -7,6 +7,10 @@ with the nuisance terms of the base policy's training (friction, gains, strength
 gravity, offsets, initial pose, sensor noise) drawn from their full ranges; a robot that falls
 is reset and goes on in the same embodiment. A finished chunk is written and recorded before
 the next starts, so Ctrl-C or a kill loses only the chunk in flight and a rerun continues.
+A collection holds its folder's lock (:class:`~embodyrl.locks.FolderLock`) from start to end:
+a second collection into the same folder stops at once, naming the first one's PID. Each
+chunk's disk space is reserved before it is written (a full disk is a named ``ENOSPC``, not a
+``SIGBUS``), its values must be finite, and each trajectory's sha256 is recorded.
 
 The acting policy is the base policy (``policy="oracle"``: it reads the true description)
 or the adaptive policy (``policy="adaptive"``: adapter in the loop, RMA's second round);
@@ -42,13 +46,13 @@ from embodyrl.data.dataset import (
     STORED_COLUMNS,
     TRAJ,
     DatasetStorage,
-    read_json,
-    write_json,
+    data_sha256,
+    read_progress,
 )
 from embodyrl.data.grid import CollectionGrid, split_trajectories
 from embodyrl.envs import Go2EnvConfig
 from embodyrl.envs.description import column_indices
-from embodyrl.io import file_sha256
+from embodyrl.io import file_sha256, read_json, write_json
 from embodyrl.keys import (
     BODY_DESCRIPTION,
     HISTORY,
@@ -56,11 +60,13 @@ from embodyrl.keys import (
     STEP_COUNT,
     embodiment_term,
 )
+from embodyrl.locks import FolderLock
 from embodyrl.modules.adaptive_policy import load_adaptive_policy
 from embodyrl.modules.loading import load_policy
 from embodyrl.modules.urma import split_actor
 from embodyrl.provenance import git_commit
 from embodyrl.robots.go2 import constants as go2
+from embodyrl.signals import safe_stderr
 from embodyrl.tasks.factory import make_env
 
 POLICIES = ("oracle", "adaptive")
@@ -157,9 +163,7 @@ class Collection:
         }
         self.split = split_trajectories(cfg.trajectories, cfg.val_fraction)
         self.card = self._card()
-        self.storage = DatasetStorage(
-            self.root, self.split, cfg.steps, go2.NUM_JOINTS, self.latent_dim
-        )
+        self.storage: DatasetStorage | None = None  # opened by run(), under the folder's lock
 
     def _card(self) -> dict:
         cfg = asdict(self.cfg)
@@ -181,10 +185,13 @@ class Collection:
         }
         if self.cfg.adapter:
             card["adapter"] = {"path": self.cfg.adapter, "sha256": file_sha256(self.cfg.adapter)}
+        self._check_card(card)
+        return card
+
+    def _check_card(self, card: dict) -> None:
         old_path = self.root / CARD
         if old_path.is_file():
             self._check_same(read_json(old_path, "dataset card"), card)
-        return card
 
     def _check_same(self, old: dict, new: dict) -> None:
         diff = [k for k in IDENTITY if old["config"].get(k) != new["config"].get(k)]
@@ -199,19 +206,29 @@ class Collection:
             )
 
     def run(self) -> dict:
-        """Collect every unfinished trajectory; returns the final card."""
-        self.root.mkdir(parents=True, exist_ok=True)
-        done = set(self.storage.finished())
-        todo = [k for k in range(self.cfg.trajectories) if k not in done]
-        n = self.cfg.num_envs
-        self.write_card(0.0)
-        with tqdm(total=self.cfg.trajectories, initial=len(done), unit="traj") as bar:
-            for chunk in (todo[i : i + n] for i in range(0, len(todo), n)):
-                started = time.time()
-                self.storage.write(chunk, self.collect_chunk(chunk))
-                bar.update(len(chunk))
-                self.write_card(time.time() - started)
-        return read_json(self.root / CARD, "dataset card")
+        """Collect every unfinished trajectory, holding the folder's lock; returns the final
+        card."""
+        with FolderLock(self.root, "dataset folder"):
+            self._check_card(self.card)  # again: another run may have written it meanwhile
+            self.storage = DatasetStorage(
+                self.root, self.split, self.cfg.steps, go2.NUM_JOINTS, self.latent_dim
+            )
+            done = set(self.storage.finished())
+            todo = [k for k in range(self.cfg.trajectories) if k not in done]
+            n = self.cfg.num_envs
+            if todo:  # a full disk stops here, before the card or any row is written
+                self.storage.reserve(todo[:n])
+            self.write_card(0.0)
+            with tqdm(
+                total=self.cfg.trajectories, initial=len(done), unit="traj", file=safe_stderr()
+            ) as bar:
+                for chunk in (todo[i : i + n] for i in range(0, len(todo), n)):
+                    started = time.time()
+                    self.storage.reserve(chunk)  # a full disk stops before the chunk's work
+                    self.storage.write(chunk, self.collect_chunk(chunk))
+                    bar.update(len(chunk))
+                    self.write_card(time.time() - started)
+            return read_json(self.root / CARD, "dataset card")
 
     def collect_chunk(self, trajs: Sequence[int]) -> TensorDict:
         """Roll the trajectories ``trajs`` in parallel; rows [len(trajs), steps]."""
@@ -238,7 +255,8 @@ class Collection:
 
     def write_card(self, seconds: float) -> None:
         """Rewrite the card with the counts so far (``seconds``: the chunk just written)."""
-        done = self.storage.finished()
+        progress = read_progress(self.root)
+        done = progress["finished"]
         finished = set(done)
         counts = {
             s: {
@@ -259,4 +277,5 @@ class Collection:
         card["commits"] = sorted(set(previous.get("commits", [])) | {git_commit()})
         card["collect_seconds"] = round(previous.get("collect_seconds", 0.0) + seconds, 2)
         card["progress_file"] = PROGRESS
+        card["data_sha256"] = data_sha256(progress["sha256"]) if progress["sha256"] else None
         write_json(old, card)

@@ -3,9 +3,15 @@ when sampled.
 
 Layout of a dataset directory::
 
-    card.json       config, base policy + sha256, grid, split, counts, commit (see collect)
-    progress.json   the finished trajectory ids (written atomically after each chunk)
-    train/ val/     memory-mapped TensorDicts (tensordict ``memmap``), one row per step
+    card.json       config, base policy + sha256, grid, split, counts, commit, data_sha256
+    progress.json   the finished trajectory ids and each one's sha256 (written atomically
+                    after each chunk)
+    train/ val/     memory-mapped TensorDicts (tensordict's ``memmap`` layout), one row per step
+    .lock           held by the collection writing the folder (:mod:`embodyrl.locks`)
+
+Reading never unpickles and never resizes (:mod:`embodyrl.data.memmap`): every file is checked
+against its metadata, every finished trajectory against its recorded sha256 (``verify=False``
+skips this for large datasets) and its features and targets must be finite.
 
 Every trajectory has the same number of steps and sits contiguously at a fixed place in its
 split (its rank among the split's trajectories x steps), so a killed collection leaves
@@ -28,16 +34,17 @@ A window ending at row ``e`` holds rows ``e - T + 1 .. e``; steps before the epi
 
 from __future__ import annotations
 
-import json
-from collections.abc import Callable, Iterator, Sequence
+import hashlib
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from pathlib import Path
 
 import torch
 from tensordict import TensorDict
 
 from embodyrl.adaptation import NUM_FEATURES
+from embodyrl.data.memmap import META, create_split, nbytes, open_split, preallocate
 from embodyrl.envs.description import ADAPTABLE_COLUMNS, ESTIMABLE_COLUMNS, check_columns
-from embodyrl.io import atomic_write
+from embodyrl.io import check_free_space, fsync_file, read_json, write_json
 from embodyrl.keys import HISTORY, HISTORY_MASK
 
 SPLITS = ("train", "val")
@@ -71,14 +78,49 @@ def row_shapes(num_joints: int, latent_dim: int) -> dict[str, tuple[tuple[int, .
     }
 
 
-def read_json(path: Path, what: str) -> dict:
-    if not path.is_file():
-        raise FileNotFoundError(f"{path} not found: {what}")
-    return json.loads(path.read_text())
+#: Keys whose values must be finite (the adapter's inputs and targets, the grid values).
+FLOAT_KEYS = (FEATURES, *TARGET_KEYS, *GRID_KEYS)
+
+__all__ = ["DatasetStorage", "EmbodimentDataset", "data_sha256", "read_json", "write_json"]
 
 
-def write_json(path: Path, value: dict) -> None:
-    atomic_write(path, json.dumps(value, indent=2, sort_keys=True) + "\n")
+def _row_bytes(shapes) -> int:
+    return sum(nbytes(shape, dtype) for shape, dtype in shapes.values())
+
+
+def trajectory_sha256(data: Mapping[str, torch.Tensor], rows: slice) -> str:
+    """sha256 of one trajectory's rows, key by key in ``ROW_KEYS`` order (its bytes on disk)."""
+    h = hashlib.sha256()
+    for key in ROW_KEYS:
+        h.update(key.encode())
+        h.update(data[key][rows].contiguous().numpy().tobytes())
+    return h.hexdigest()
+
+
+def data_sha256(hashes: Mapping[str, str]) -> str:
+    """One sha256 for a dataset's data: over its trajectories' sha256, in trajectory order."""
+    text = "\n".join(f"{k}:{hashes[k]}" for k in sorted(hashes, key=int))
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def check_finite(root: Path, split: str, key: str, traj: int, values: torch.Tensor) -> None:
+    """A ``ValueError`` naming the dataset, key and trajectory when ``values`` hold NaN/inf."""
+    if values.is_floating_point() and not bool(torch.isfinite(values).all()):
+        bad = int((~torch.isfinite(values)).sum())
+        raise ValueError(
+            f"dataset {root}: {key} of trajectory {traj} ({split}) holds {bad} NaN or inf "
+            "values; an adapter cannot learn from it (collect that trajectory again)"
+        )
+
+
+def read_progress(root: Path) -> dict:
+    """``progress.json`` (``finished`` ids, ``sha256`` by id) or an empty one."""
+    path = root / PROGRESS
+    progress = read_json(path, "collection progress") if path.is_file() else {}
+    finished = progress.get("finished", [])
+    if not isinstance(finished, list) or not all(isinstance(k, int) for k in finished):
+        raise ValueError(f"{path}: 'finished' must be a list of trajectory ids, got {finished!r}")
+    return {"finished": finished, "sha256": dict(progress.get("sha256", {}))}
 
 
 class DatasetStorage:
@@ -102,41 +144,61 @@ class DatasetStorage:
         self.root = Path(root)
         self.steps = int(steps)
         self.position = {k: (s, i) for s in SPLITS for i, k in enumerate(split_trajs[s])}
-        shapes = row_shapes(num_joints, latent_dim)
+        self.shapes = row_shapes(num_joints, latent_dim)
         self.data: dict[str, TensorDict] = {}
         for split in SPLITS:
             path = self.root / split
             rows = len(split_trajs[split]) * self.steps
-            if (path / "meta.json").is_file():
-                td = TensorDict.load_memmap(path)
-                if td.batch_size[0] != rows:
+            if (path / META).is_file():
+                held = read_json(path / META, "the split's memmap metadata").get("shape")
+                if held != [rows]:
                     raise ValueError(
-                        f"{path} holds {td.batch_size[0]} rows, the config needs {rows}: the "
-                        "dataset was made with another size; use a new directory"
+                        f"{path} holds {held[0] if held else held} rows, the config needs "
+                        f"{rows}: the dataset was made with another size; use a new directory"
                     )
             else:
-                zeros = {
-                    k: torch.zeros(shape, dtype=dtype).expand(rows, *shape)
-                    for k, (shape, dtype) in shapes.items()
-                }
-                td = TensorDict(zeros, batch_size=[rows]).memmap_like(path)
-            self.data[split] = td
+                create_split(path, self.shapes, rows)
+            self.data[split] = open_split(path, self.shapes, rows, writable=True)
 
     def finished(self) -> list[int]:
-        path = self.root / PROGRESS
-        return json.loads(path.read_text())["finished"] if path.is_file() else []
+        return read_progress(self.root)["finished"]
 
     def write(self, trajs: Sequence[int], rows: TensorDict) -> None:
-        """Write trajectories ``trajs`` (``rows`` [len(trajs), steps]) and record them finished."""
+        """Write trajectories ``trajs`` (``rows`` [len(trajs), steps]) and record them finished
+        with their sha256. Non-finite values are refused and disk space is reserved first, so
+        a full disk is an ``OSError(ENOSPC)`` naming the folder before anything is written."""
         if tuple(rows.batch_size) != (len(trajs), self.steps):
             raise ValueError(
                 f"rows have batch {tuple(rows.batch_size)}, expected ({len(trajs)}, {self.steps})"
             )
         for k, traj_rows in zip(trajs, rows.unbind(0), strict=True):
+            for key in FLOAT_KEYS:
+                check_finite(self.root, self.position[k][0], key, k, traj_rows.get(key))
+        self.reserve(trajs)
+        progress = read_progress(self.root)
+        for k, traj_rows in zip(trajs, rows.unbind(0), strict=True):
             split, i = self.position[k]
-            self.data[split][i * self.steps : (i + 1) * self.steps] = traj_rows
-        done = sorted(set(self.finished()) | {int(k) for k in trajs})
-        write_json(self.root / PROGRESS, {"finished": done})
+            where = slice(i * self.steps, (i + 1) * self.steps)
+            for key in ROW_KEYS:
+                self.data[split][key][where] = traj_rows.get(key)
+            progress["sha256"][str(int(k))] = trajectory_sha256(self.data[split], where)
+        for split in SPLITS:  # on disk before progress.json says so
+            for key in ROW_KEYS:
+                fsync_file(self.root / split / f"{key}.memmap")
+        progress["finished"] = sorted(set(progress["finished"]) | {int(k) for k in trajs})
+        write_json(self.root / PROGRESS, progress)
+
+    def reserve(self, trajs: Sequence[int]) -> None:
+        """Free space for, then the disk blocks of, the rows of trajectories ``trajs``."""
+        check_free_space(self.root, len(trajs) * self.steps * _row_bytes(self.shapes), "a chunk")
+        for split in SPLITS:
+            slots = [self.position[k][1] for k in trajs if self.position[k][0] == split]
+            ranges = {}
+            for key, (shape, dtype) in self.shapes.items():
+                step = self.steps * nbytes(shape, dtype)
+                ranges[key] = [(i * step, step) for i in slots]
+            if slots:
+                preallocate(self.root / split, ranges)
 
 
 class EmbodimentDataset:
@@ -147,7 +209,7 @@ class EmbodimentDataset:
     ``joint_params`` columns on disk) describe what it holds; ``columns`` are those served.
     """
 
-    def __init__(self, root: str | Path, split: str = "train") -> None:
+    def __init__(self, root: str | Path, split: str = "train", *, verify: bool = True) -> None:
         self.root = Path(root)
         if split not in SPLITS:
             raise ValueError(f"unknown split {split!r}; splits: {list(SPLITS)}")
@@ -156,24 +218,55 @@ class EmbodimentDataset:
         self.card = read_json(self.root / CARD, "not a dataset (make one with recipes/collect.py)")
         self.steps = int(self.card["steps_per_trajectory"])
         trajs = self.card["split"][split]
-        finished = set(read_json(self.root / PROGRESS, "no finished trajectories yet")["finished"])
+        if not (self.root / PROGRESS).is_file():
+            raise FileNotFoundError(
+                f"{self.root / PROGRESS} not found: no finished trajectories yet"
+            )
+        progress = read_progress(self.root)
+        finished = set(progress["finished"])
         self.trajectories = [k for k in trajs if k in finished]
         if not self.trajectories:
             raise ValueError(f"{self.root}: split {split!r} has no finished trajectories yet")
-        self.data = TensorDict.load_memmap(self.root / split)
-        slots = torch.tensor([i for i, k in enumerate(trajs) if k in finished])
-        self.rows = (slots[:, None] * self.steps + torch.arange(self.steps)).reshape(-1)
-        self.num_joints, self.latent_dim = self.data[LATENT_TARGET].shape[1:]
         self.stored_columns = tuple(self.card.get("joint_param_columns", ADAPTABLE_COLUMNS))
+        shapes = row_shapes(None, self.card.get("latent_dim"))
+        shapes[JOINT_PARAMS] = ((None, None), torch.float32)  # the card's columns: checked below
+        self.data = open_split(self.root / split, shapes, len(trajs) * self.steps)
         width = self.data[JOINT_PARAMS].shape[-1]
         if width != len(self.stored_columns):
             raise ValueError(
                 f"{self.root}: joint_params has {width} columns but its card names "
                 f"{len(self.stored_columns)} ({list(self.stored_columns)})"
             )
+        joints = {k: self.data[k].shape[1] for k in (FEATURES, JOINT_PARAMS, LATENT_TARGET)}
+        if len(set(joints.values())) != 1:
+            raise ValueError(f"{self.root / split}: the joint counts of {joints} differ")
+        self.num_joints, self.latent_dim = self.data[LATENT_TARGET].shape[1:]
+        self.sha256 = data_sha256(progress["sha256"]) if progress["sha256"] else None
+        slots = [i for i, k in enumerate(trajs) if k in finished]
+        self._check_rows(split, trajs, slots, progress["sha256"] if verify else {})
+        slots = torch.tensor(slots)
+        self.rows = (slots[:, None] * self.steps + torch.arange(self.steps)).reshape(-1)
         self.columns = self.stored_columns
         self._column_index: torch.Tensor | None = None
         self._relabel: LatentLabeller | None = None
+
+    def _check_rows(self, split: str, trajs, slots, hashes: Mapping[str, str]) -> None:
+        """Every finished trajectory: finite features and targets, and its recorded sha256
+        (when ``hashes`` holds it; a mismatch names both)."""
+        for i in slots:
+            k, where = trajs[i], slice(i * self.steps, (i + 1) * self.steps)
+            for key in FLOAT_KEYS:
+                check_finite(self.root, split, key, k, self.data[key][where])
+            expected = hashes.get(str(k))
+            if expected is not None:
+                actual = trajectory_sha256(self.data, where)
+                if actual != expected:
+                    raise ValueError(
+                        f"dataset {self.root}: trajectory {k} ({split}) has sha256 {actual}, "
+                        f"but {PROGRESS} records {expected}: its files changed since it was "
+                        "collected (damaged or edited); collect it again, or skip the check "
+                        "with verify=false"
+                    )
 
     def relabel_latents(self, labeller: LatentLabeller | None) -> None:
         """Serve ``joint_latent`` as ``labeller(joint_params, stored_columns)`` instead of the

@@ -35,8 +35,10 @@ class DatasetUnion:
     ``card`` is the first part's, with ``counts`` summed over the parts; ``parts`` holds each.
     """
 
-    def __init__(self, roots: Sequence[str | Path], split: str = "train") -> None:
-        self.parts = [EmbodimentDataset(r, split) for r in roots]
+    def __init__(
+        self, roots: Sequence[str | Path], split: str = "train", *, verify: bool = True
+    ) -> None:
+        self.parts = [EmbodimentDataset(r, split, verify=verify) for r in roots]
         first = self.parts[0]
         for part in self.parts[1:]:
             for what, key in (("base policy", "base_policy"), ("window features", "features")):
@@ -52,6 +54,7 @@ class DatasetUnion:
                 raise ValueError(f"datasets {first.root} and {part.root} differ in row sizes")
         self.root = Path(first.root)
         self.num_joints, self.latent_dim = first.num_joints, first.latent_dim
+        self.steps = min(p.steps for p in self.parts)  # the shortest trajectories
         self.card = {**first.card, "counts": summed_counts([p.card["counts"] for p in self.parts])}
         self.sizes = torch.tensor([len(p) for p in self.parts])
         self.offsets = torch.cumsum(self.sizes, 0) - self.sizes
@@ -103,8 +106,12 @@ def summed_counts(counts: Sequence[dict]) -> dict:
 Dataset = EmbodimentDataset | DatasetUnion
 
 
-def open_dataset(dataset: str | Path | Sequence[str | Path], split: str) -> Dataset:
+def open_dataset(
+    dataset: str | Path | Sequence[str | Path], split: str, *, verify: bool = True
+) -> Dataset:
     """One split of a ``dataset`` config value: an :class:`EmbodimentDataset` for one path,
-    a :class:`DatasetUnion` for several."""
+    a :class:`DatasetUnion` for several (``verify``: check the recorded sha256s)."""
     paths = dataset_paths(dataset)
-    return EmbodimentDataset(paths[0], split) if len(paths) == 1 else DatasetUnion(paths, split)
+    if len(paths) == 1:
+        return EmbodimentDataset(paths[0], split, verify=verify)
+    return DatasetUnion(paths, split, verify=verify)

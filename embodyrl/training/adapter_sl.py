@@ -7,6 +7,12 @@ after ``train.patience`` validations without improvement, a tqdm bar. Checkpoint
 tensors and plain values only (``torch.load(weights_only=True)``);
 :func:`embodyrl.modules.adapters.load_adapter` reads them.
 
+Exact and reproducible: the seed is set before anything random is built, so two fresh runs
+are bit-identical; a resumed run (``run_dir/latest.pt``) drops the CSV rows logged after its
+checkpoint, so killed-and-resumed equals uninterrupted. The run folder is locked for the
+whole training (:class:`~embodyrl.locks.FolderLock`). SIGINT, SIGTERM and SIGHUP finish the
+step in flight, save ``latest.pt`` and return with ``stopped="interrupted"`` and ``signal``.
+
 The run config is the plain dict of ``configs/adapter_sl.yaml`` (``seed``, ``dataset``,
 ``base_policy``, ``adapter``: an :class:`~embodyrl.modules.adapters.AdapterConfig`,
 ``train``: an :class:`AdapterTrainConfig`, ``logging``); a checkpoint records it whole.
@@ -16,7 +22,6 @@ from __future__ import annotations
 
 import dataclasses
 import time
-from dataclasses import dataclass
 from pathlib import Path
 
 import torch
@@ -30,6 +35,7 @@ from embodyrl.data.dataset import BODY_TARGET
 from embodyrl.data.targets import AdaptableLatent, GroupErrors, joint_target_key, normalised_loss
 from embodyrl.data.union import Dataset
 from embodyrl.io import file_sha256
+from embodyrl.locks import FolderLock
 from embodyrl.logging import RunLogger
 from embodyrl.modules.adapters import (
     Adapter,
@@ -43,8 +49,18 @@ from embodyrl.modules.adapters import (
 from embodyrl.modules.loading import load_policy
 from embodyrl.modules.urma import split_actor
 from embodyrl.provenance import git_commit
+from embodyrl.signals import exit_code, flush_streams, safe_stderr, say
+from embodyrl.training.adapter_config import AdapterTrainConfig, check_config, resume_config
+from embodyrl.training.interrupts import Interrupts
 
-__all__ = ["BEST", "LATEST", "AdapterTrainConfig", "check_dataset", "train_adapter"]
+__all__ = [
+    "BEST",
+    "LATEST",
+    "AdapterTrainConfig",
+    "check_dataset",
+    "run_recipe",
+    "train_adapter",
+]
 
 LATEST, BEST = "latest.pt", "best.pt"
 VAL_BATCH = 1024  # windows per validation batch (memory only)
@@ -52,40 +68,14 @@ VAL_BATCH = 1024  # windows per validation batch (memory only)
 BUDGET = ("max_steps", "max_minutes")
 
 
-@dataclass
-class AdapterTrainConfig:
-    """The ``train:`` section of ``configs/adapter_sl.yaml``."""
-
-    batch_size: int = 128
-    lr: float = 1.0e-3
-    weight_decay: float = 0.0
-    max_grad_norm: float = 1.0
-    max_steps: int = 20000
-    max_minutes: float | None = None  # stop (and checkpoint) after this much wall-clock
-    eval_every: int = 250  # steps between validations (and checkpoints)
-    val_windows: int | None = 8192  # evenly spaced over the validation split; None: all
-    patience: int = 10  # validations without a new best before stopping
-    stats_windows: int = 16384  # training windows the target normalisers come from
-
-    def __post_init__(self) -> None:
-        for name in ("batch_size", "max_steps", "eval_every", "patience", "stats_windows"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-                raise ValueError(f"train.{name} must be an integer >= 1, got {value!r}")
-        if self.val_windows is not None and int(self.val_windows) < 1:
-            raise ValueError(f"train.val_windows must be >= 1 or null, got {self.val_windows!r}")
-        if self.max_minutes is not None and not self.max_minutes > 0:
-            raise ValueError(f"train.max_minutes must be > 0 or null, got {self.max_minutes!r}")
-        for name in ("lr", "weight_decay"):
-            if getattr(self, name) < 0:
-                raise ValueError(f"train.{name} must be >= 0, got {getattr(self, name)!r}")
-        if not self.max_grad_norm > 0:
-            raise ValueError(f"train.max_grad_norm must be > 0, got {self.max_grad_norm!r}")
-
-
 def check_dataset(cfg: dict, train: Dataset, adapter_cfg: AdapterConfig) -> None:
     """Errors that name the mismatch between the run's settings and the dataset."""
     base = train.card["base_policy"]
+    if adapter_cfg.window > train.steps:
+        raise ValueError(
+            f"bad config value adapter.window={adapter_cfg.window}: allowed 1..{train.steps}, "
+            f"the length of dataset {train.root}'s trajectories"
+        )
     if adapter_cfg.representation == "latent" and adapter_cfg.latent_dim != train.latent_dim:
         raise ValueError(
             f"adapter.latent_dim={adapter_cfg.latent_dim} but dataset {train.root} holds "
@@ -158,20 +148,56 @@ def _recorded_path(dataset) -> str | list[str]:
 
 
 def _resumed_config(saved: dict, given: dict) -> dict:
-    """The run's own settings, except how much longer to go (``BUDGET``) from ``given``."""
+    """The run's own settings, except how much longer to go (``BUDGET``), ``threads``,
+    ``verify`` and ``logging.wandb_mode`` from ``given``."""
     budget = {k: given["train"][k] for k in BUDGET if k in given.get("train", {})}
-    return {**saved, "train": {**saved["train"], **budget}}
+    out = {**saved, "train": {**saved["train"], **budget}}
+    out.update({k: given[k] for k in ("threads", "verify") if k in given})
+    if "wandb_mode" in given.get("logging", {}):
+        out["logging"] = {**saved["logging"], "wandb_mode": given["logging"]["wandb_mode"]}
+    return out
+
+
+def run_recipe(cfg: dict, output_dir: str | Path, overrides: list[str]) -> int:
+    """``recipes/adapter_sl.py``: check the config (unknown keys too), take a resumed run's
+    own config, train in ``output_dir`` (or the resumed folder), print the result and the
+    resume command; returns the exit status (128 + the signal that stopped it, else 0)."""
+    check_config(cfg)
+    if cfg.get("resume"):
+        cfg = resume_config(cfg, overrides)
+    if cfg.get("threads"):
+        torch.set_num_threads(int(cfg["threads"]))
+    run_dir = Path(cfg["resume"] or output_dir)
+    try:
+        result = train_adapter(cfg, run_dir)
+    finally:
+        if (run_dir / LATEST).is_file():
+            say(f"resume with: python recipes/adapter_sl.py resume={run_dir}")
+    for key, value in sorted(result.items()):
+        say(f"{key}: {value}")
+    flush_streams()
+    return 0 if result.get("signal") is None else exit_code(result["signal"])
 
 
 def train_adapter(cfg: dict, run_dir: str | Path) -> dict:
     """Train (or continue, when ``run_dir/latest.pt`` exists) and return the best metrics,
-    with ``stopped`` (``max_steps``, ``early_stopping`` or ``max_minutes``) and ``run_dir``."""
+    with ``stopped`` (``max_steps``, ``early_stopping``, ``max_minutes`` or ``interrupted``,
+    then with ``signal``) and ``run_dir``."""
+    check_config(cfg, unknown_keys=False)
     run_dir = Path(run_dir)
-    run_dir.mkdir(parents=True, exist_ok=True)
+    with FolderLock(run_dir, "run folder"):
+        return _train(cfg, run_dir)
+
+
+def _train(cfg: dict, run_dir: Path) -> dict:
     resume = load_checkpoint(run_dir / LATEST) if (run_dir / LATEST).is_file() else None
     cfg = _resumed_config(resume["config"], cfg) if resume is not None else dict(cfg)
+    torch.manual_seed(int(cfg["seed"]))  # before anything random is built
+    gen = torch.Generator().manual_seed(int(cfg["seed"]))
     t = dataclass_from_dict(AdapterTrainConfig, cfg["train"], "train")
-    train, val = open_dataset(cfg["dataset"], "train"), open_dataset(cfg["dataset"], "val")
+    verify = bool(cfg.get("verify", True))
+    train = open_dataset(cfg["dataset"], "train", verify=verify)
+    val = open_dataset(cfg["dataset"], "val", verify=verify)
     initial = _initial_weights(cfg, train) if resume is None else None
     if initial is not None:  # the architecture (and targets) are the checkpoint's
         cfg["adapter"] = config_dict(saved_config(initial))
@@ -186,8 +212,6 @@ def train_adapter(cfg: dict, run_dir: str | Path) -> dict:
             split.relabel_latents(adaptable_latent(cfg, train, adapter_cfg))
     net = make_adapter(adapter_cfg).module
     optimizer = torch.optim.AdamW(net.parameters(), lr=t.lr, weight_decay=t.weight_decay)
-    gen = torch.Generator().manual_seed(int(cfg["seed"]))
-    torch.manual_seed(int(cfg["seed"]))
     progress = {
         "step": 0,
         "best": float("inf"),
@@ -211,9 +235,10 @@ def train_adapter(cfg: dict, run_dir: str | Path) -> dict:
     cfg["adapter"] = config_dict(adapter_cfg)
     cfg["train"] = dataclasses.asdict(t)
     commits = sorted(set((resume or {}).get("commits", [])) | {git_commit()})
+    dataset = {"path": _recorded_path(cfg["dataset"]), "counts": train.card["counts"]}
     provenance = {
         "config": cfg,
-        "dataset": {"path": _recorded_path(cfg["dataset"]), "counts": train.card["counts"]},
+        "dataset": {**dataset, "sha256": _data_sha256(train)},
         "features": train.card.get("features", {}),
         "base_policy": train.card["base_policy"],
         "commits": commits,
@@ -235,45 +260,71 @@ def train_adapter(cfg: dict, run_dir: str | Path) -> dict:
         wandb_mode=log["wandb_mode"],
         resume=resume is not None,
     )
+    if resume is not None:  # rows a killed session logged after its checkpoint
+        logger.truncate_after(progress["step"] + 1)
     deadline = time.time() + 60 * t.max_minutes if t.max_minutes else None
     stopped = "max_steps"
     metrics = dict((resume or {}).get("metrics", {}))
+    interrupts = Interrupts().install()
+    bar = tqdm(total=t.max_steps, initial=progress["step"], unit="step", file=safe_stderr())
     try:
-        with tqdm(total=t.max_steps, initial=progress["step"], unit="step") as bar:
+        try:
             while progress["step"] < t.max_steps:
-                loss = normalised_loss(net, train.sample(t.batch_size, adapter_cfg.window, gen))
-                optimizer.zero_grad(set_to_none=True)
-                loss.backward()
-                torch.nn.utils.clip_grad_norm_(net.parameters(), t.max_grad_norm)
-                optimizer.step()
-                progress["step"] += 1
-                step, best = progress["step"], progress["best"]
-                bar.update(1)
-                bar.set_postfix(loss=f"{loss.item():.4f}", best=f"{best:.4f}", refresh=False)
-                out_of_time = deadline is not None and time.time() > deadline
-                if step % t.eval_every and step < t.max_steps and not out_of_time:
-                    continue
-                rmse = validate(net, val, adapter_cfg.window, t.val_windows)
-                metrics = {
-                    "train/loss": loss.item(),
-                    **{f"val/rmse_{k}": v for k, v in rmse.items()},
-                }
-                if rmse["all_norm"] < best:
-                    progress.update(best=rmse["all_norm"], bad_evals=0)
-                    progress["best_metrics"] = dict(metrics, step=step)
-                    save(run_dir / BEST, metrics)
-                else:
-                    progress["bad_evals"] += 1
-                logger.log({**metrics, "val/best_rmse_all_norm": progress["best"]}, step)
-                save(run_dir / LATEST, metrics)
-                if progress["bad_evals"] >= t.patience:
-                    stopped = "early_stopping"
-                    break
-                if out_of_time:
-                    stopped = "max_minutes"
-                    break
-        progress["stopped"] = stopped  # an interrupted session records none
-        save(run_dir / LATEST, metrics)
+                with interrupts.protected():  # a signal waits for the step (and its validation)
+                    loss = normalised_loss(net, train.sample(t.batch_size, adapter_cfg.window, gen))
+                    if not bool(torch.isfinite(loss)):
+                        raise FloatingPointError(
+                            f"step {progress['step'] + 1}: the training loss is {loss.item()} "
+                            f"(dataset {train.root}); latest.pt keeps step {progress['step']} or "
+                            "earlier"
+                        )
+                    optimizer.zero_grad(set_to_none=True)
+                    loss.backward()
+                    torch.nn.utils.clip_grad_norm_(net.parameters(), t.max_grad_norm)
+                    optimizer.step()
+                    progress["step"] += 1
+                    step, best = progress["step"], progress["best"]
+                    bar.update(1)
+                    bar.set_postfix(loss=f"{loss.item():.4f}", best=f"{best:.4f}", refresh=False)
+                    out_of_time = deadline is not None and time.time() > deadline
+                    if not (step % t.eval_every and step < t.max_steps and not out_of_time):
+                        rmse = validate(net, val, adapter_cfg.window, t.val_windows)
+                        metrics = {
+                            "train/loss": loss.item(),
+                            **{f"val/rmse_{k}": v for k, v in rmse.items()},
+                        }
+                        if rmse["all_norm"] < best:
+                            progress.update(best=rmse["all_norm"], bad_evals=0)
+                            progress["best_metrics"] = dict(metrics, step=step)
+                            save(run_dir / BEST, metrics)
+                        else:
+                            progress["bad_evals"] += 1
+                        logger.log({**metrics, "val/best_rmse_all_norm": progress["best"]}, step)
+                        save(run_dir / LATEST, metrics)
+                        if progress["bad_evals"] >= t.patience:
+                            stopped = "early_stopping"
+                            break
+                        if out_of_time:
+                            stopped = "max_minutes"
+                            break
+                interrupts.check()
+            progress["stopped"] = stopped  # an interrupted session records none
+        except KeyboardInterrupt:
+            stopped = "interrupted"
+        finally:
+            interrupts.restore()
+            bar.close()
+        if not interrupts.forced:  # forced: a half-done step, keep the last whole save
+            save(run_dir / LATEST, metrics)
     finally:
         logger.close()
-    return {**progress["best_metrics"], "stopped": stopped, "run_dir": str(run_dir)}
+    out = {**progress["best_metrics"], "stopped": stopped, "run_dir": str(run_dir)}
+    if interrupts.signum is not None:
+        out["signal"] = int(interrupts.signum)
+    return out
+
+
+def _data_sha256(dataset: Dataset) -> str | list | None:
+    """The dataset's data sha256 (a list for a union), as its ``progress.json`` records it."""
+    parts = getattr(dataset, "parts", None)
+    return dataset.sha256 if parts is None else [p.sha256 for p in parts]

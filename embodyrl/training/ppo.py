@@ -30,6 +30,7 @@ from embodyrl.checkpoint import CheckpointError, CheckpointManager, load_checkpo
 from embodyrl.config_utils import dataclass_from_dict, to_plain
 from embodyrl.logging import RunLogger
 from embodyrl.modules import URMAConfig, make_urma_actor, make_urma_critic
+from embodyrl.signals import safe_stderr
 from embodyrl.tasks.factory import make_env
 from embodyrl.training.autocast import Autocast, resolve_bf16
 from embodyrl.training.config import TrainConfig
@@ -74,6 +75,7 @@ class PPOTrainer:
             self.run_dir, c.checkpoint.keep_last, c.checkpoint.keep_every
         )
         self.evaluator = evaluator
+        self.interrupted: int | None = None  # the signal that stopped train(), if any
         torch.manual_seed(c.seed)
         if c.threads:
             torch.set_num_threads(c.threads)
@@ -180,13 +182,16 @@ class PPOTrainer:
 
     def train(self) -> dict[str, float]:
         """Collect -> learn -> log -> evaluate -> save until :meth:`finished`; checkpoint on
-        exit, on Ctrl-C and SIGTERM too. A finished run trains nothing and says so."""
-        if self.finished():
+        exit, on SIGINT, SIGTERM and SIGHUP too (``self.interrupted`` is then the signal). An
+        iteration stopped before its evaluation is saved as pending and evaluated on resume.
+        A finished run trains nothing and says so. A dead stdout/stderr never stops it."""
+        if self.finished() and self.state.pending_eval is None:
             it = self.counters["iteration"]
             tqdm.write(
                 f"run already finished at iteration {it}: it {STOP_REASONS[self.stop_reason()]}; "
                 "nothing to train (raise total_frames or max_minutes, or set "
-                "stop_at_criteria=false, to go on)"
+                "stop_at_criteria=false, to go on)",
+                file=safe_stderr(),
             )
             self.collector.shutdown()
             self.logger.close()
@@ -199,13 +204,23 @@ class PPOTrainer:
             self.cfg.max_minutes,
             counters["frames"],
             counters["wall_clock_s"],
+            file=safe_stderr(),
         )
         episode_return = "-"  # the last batch's mean finished-episode return ("-": none yet)
         metrics: dict[str, float] = {}
-        unlogged = None  # an iteration counted but not yet logged (interrupted during eval)
+        unlogged = None  # an iteration counted but not yet evaluated and logged
         self._blowups_seen = self.env.base_env.blowup_count
         save_on_exit = True
         try:
+            if self.state.pending_eval is not None:  # stopped before its evaluation: run it
+                metrics = dict(self.state.pending_eval)
+                metrics.update(self._evaluate(counters["iteration"]))
+                self._note_criteria(metrics)
+                self._log(metrics)
+                self.state.pending_eval = None
+                self.save()
+                if self.finished():
+                    return metrics
             t0 = time.perf_counter()
             for data in self.collector:  # collect
                 collect_s, t1 = time.perf_counter() - t0, time.perf_counter()
@@ -222,8 +237,10 @@ class PPOTrainer:
                 metrics.update(self._evaluate(it))  # evaluate
                 counters["wall_clock_s"] = wall0 + time.perf_counter() - start  # with the eval
                 self._note_criteria(metrics)
-                self._log(metrics)
-                unlogged = None
+                with interrupts.protected():
+                    self._log(metrics)
+                    unlogged = None
+                interrupts.check()
                 self.blowups.check()  # raises (and checkpoints below) when it persisted
                 if "train/episode_return" in metrics:
                     episode_return = f"{metrics['train/episode_return']:.2f}"
@@ -234,15 +251,19 @@ class PPOTrainer:
                     break
                 t0 = time.perf_counter()
         except KeyboardInterrupt:
-            tqdm.write("interrupted: saving a checkpoint")
+            tqdm.write("interrupted: saving a checkpoint", file=safe_stderr())
         except CheckpointError:
             save_on_exit = False  # the disk refused the last save: do not try it twice
             raise
         finally:
             interrupts.restore()
+            self.interrupted = interrupts.signum
             bar.close()
             if unlogged is not None and not interrupts.forced:
-                self._log(unlogged)
+                if interrupts.signum is not None:  # evaluated and logged on resume
+                    self.state.pending_eval = {k: float(v) for k, v in unlogged.items()}
+                else:  # an error in the evaluation: log what the iteration has
+                    self._log(unlogged)
             try:
                 if save_on_exit and not interrupts.forced:  # forced: keep the last whole save
                     self.save()

@@ -3,6 +3,9 @@
 A resumed run continues the run it was saved from, so its config is the checkpoint's. Only
 ``RESUMABLE_KEYS`` (how long to go on, how many threads, where logs go, how often to save)
 may differ; any other difference is refused with both values before anything is built.
+A resume writes into the run's own folder, so it is refused for anything under an
+``artifacts/`` folder (shipped models) and for a checkpoint that is not a training checkpoint
+(no optimiser state): both point to ``init_from=``, which starts a new run from the weights.
 """
 
 from __future__ import annotations
@@ -14,6 +17,7 @@ from typing import Any
 
 __all__ = [
     "RESUMABLE_KEYS",
+    "check_resumable",
     "check_resume_config",
     "config_for_resume",
     "flatten",
@@ -49,25 +53,56 @@ def flatten(cfg: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
     return out
 
 
-def check_resume_config(saved: Mapping[str, Any], requested: Mapping[str, Any]) -> None:
+def in_artifacts(path: str | Path) -> bool:
+    """Whether ``path`` lies under a folder named ``artifacts`` (shipped, committed models)."""
+    return "artifacts" in Path(path).resolve().parts[:-1]
+
+
+def check_resumable(
+    path: str | Path, state: Mapping[str, Any] | None = None, *, needs: tuple = ("optimizer",)
+) -> None:
+    """Refuse ``resume=path`` when it lies under ``artifacts/`` or when its checkpoint
+    ``state`` lacks any of ``needs`` (an inference checkpoint: weights only); both errors
+    point to ``init_from=``."""
+    hint = f"start a new run from its weights with init_from={path} instead"
+    if in_artifacts(path):
+        raise ValueError(
+            f"resume={path} lies in an artifacts/ folder: a resume writes its logs and "
+            f"checkpoints into the run's folder, and shipped models are never written to; {hint}"
+        )
+    missing = [k for k in needs if state is not None and k not in state]
+    if missing:
+        raise ValueError(
+            f"resume={path} is not a training checkpoint (it has no {', '.join(missing)} "
+            f"state: an inference checkpoint cannot continue a run); {hint}"
+        )
+
+
+def check_resume_config(
+    saved: Mapping[str, Any],
+    requested: Mapping[str, Any],
+    resumable: frozenset[str] = RESUMABLE_KEYS,
+) -> None:
     """Raise when ``requested`` differs from the checkpoint's ``saved`` config anywhere but
-    in ``RESUMABLE_KEYS``; the message names the key and both values."""
+    in ``resumable``; the message names the key and both values."""
     old, new = flatten(saved), flatten(requested)
     for key in sorted(set(old) | set(new)):
-        if key in RESUMABLE_KEYS or key in _HISTORY_KEYS or key.startswith("hydra."):
+        if key in resumable or key in _HISTORY_KEYS or key.startswith("hydra."):
             continue
         if old.get(key) != new.get(key):
             raise ValueError(
                 f"resume: {key}={new.get(key)!r} differs from the run's {key}={old.get(key)!r} "
                 "(a resumed run keeps its config; drop the override, or start a new run with "
                 f"init_from=<checkpoint>). Only these may change on resume: "
-                f"{', '.join(sorted(RESUMABLE_KEYS - {'resume'}))}"
+                f"{', '.join(sorted(resumable - {'resume'}))}"
             )
 
 
 def run_dir_for_resume(checkpoint: str | Path) -> Path:
-    """The run directory a checkpoint belongs to (``<run_dir>/checkpoints/<file>.pt``)."""
+    """The run directory a checkpoint belongs to (``<run_dir>/checkpoints/<file>.pt``); a
+    checkpoint under ``artifacts/`` is refused (:func:`check_resumable`)."""
     path = Path(checkpoint)
+    check_resumable(path)
     if not path.is_file():
         raise FileNotFoundError(f"resume checkpoint {str(path)!r} does not exist")
     parent = path.resolve().parent
@@ -91,7 +126,10 @@ def _assign(cfg: dict, dotted: str, value: Any) -> None:
 
 
 def config_for_resume(
-    requested: Mapping[str, Any], saved: Mapping[str, Any], overrides: list[str]
+    requested: Mapping[str, Any],
+    saved: Mapping[str, Any],
+    overrides: list[str],
+    resumable: frozenset[str] = RESUMABLE_KEYS,
 ) -> dict:
     """The config of a resumed run: the checkpoint's ``saved`` config, with the command-line
     ``overrides`` (Hydra strings, ``requested`` is their composed result) applied where they
@@ -104,11 +142,11 @@ def config_for_resume(
         if key.startswith("hydra."):
             continue
         found, value = _subtree(requested, key)
-        if key in RESUMABLE_KEYS:
+        if key in resumable:
             _assign(out, key, copy.deepcopy(value))
         elif found:
-            check_resume_config({key: _subtree(saved, key)[1]}, {key: value})
+            check_resume_config({key: _subtree(saved, key)[1]}, {key: value}, resumable)
         else:  # a config group (preset=...) or a deletion: it must change nothing
-            check_resume_config(saved, requested)
+            check_resume_config(saved, requested, resumable)
     out["resume"], out["init_from"] = requested["resume"], None  # init_from: in the checkpoint
     return out

@@ -5,7 +5,9 @@ physics, commands, counters, embodiments, generator), the transforms (randomisat
 curriculum state, their generator), the collector's carried tensordict (the observation it
 acts on next, with ``RewardSum``'s running episode return), the process RNGs and the
 counters. Restoring happens after the collector is built (building it resets the env), so a
-resumed run continues exactly where the saved one stood.
+resumed run continues exactly where the saved one stood. ``pending_eval``: the metrics of an
+iteration that was learnt but not yet evaluated and logged when a signal stopped the run; the
+resumed run evaluates and logs it first.
 """
 
 from __future__ import annotations
@@ -39,6 +41,7 @@ class RunState:
             "blowup_streak": 0,
         }
         self.init_from = trainer.cfg.init_from  # the run's starting weights, kept across resumes
+        self.pending_eval: dict | None = None  # an iteration learnt, not yet evaluated/logged
         self.commits = [git_commit()]  # the code of each training segment (one per resume)
 
     def state_dict(self) -> dict:
@@ -60,6 +63,7 @@ class RunState:
             "run_dir": str(t.run_dir),
             "init_from": self.init_from,
             "commits": list(self.commits),
+            "pending_eval": self.pending_eval,
         }
 
     def load(self, state: Mapping[str, Any]) -> None:
@@ -83,6 +87,7 @@ class RunState:
         self.counters.update(state["counters"])
         self.counters["resumes"] += 1
         self.init_from = state.get("init_from")
+        self.pending_eval = state.get("pending_eval")
         self.commits = [*state.get("commits", []), *self.commits]
 
     def load_weights(self, state: Mapping[str, Any]) -> None:
