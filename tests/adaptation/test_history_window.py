@@ -4,6 +4,8 @@ import pytest
 import torch
 from tensordict import TensorDict
 from torchrl.collectors import Collector
+from torchrl.data import Composite, Unbounded
+from torchrl.envs import EnvBase, TransformedEnv
 from torchrl.envs.utils import check_env_specs
 
 from embodyrl.adaptation import FEATURE_NAMES, HistoryWindow, StepFeatures
@@ -108,3 +110,77 @@ def test_features_read_only_the_noisy_policy_observations():
 def test_bad_window_is_rejected(window):
     with pytest.raises(ValueError, match="window must be an integer"):
         HistoryWindow(window)
+
+
+class ScriptedStates(EnvBase):
+    """One env whose observations are scripted: at step t (0 at reset) joint j reads
+    joint_state = [0.1 (t + 1), -(j + 1), 0.4] and body_state = [1, ..., 9] + 10 t."""
+
+    def __init__(self):
+        super().__init__(batch_size=torch.Size([1]))
+        self.t = 0
+        self.observation_spec = Composite(
+            joint_state=Unbounded(shape=(1, 12, 3)), body_state=Unbounded(shape=(1, 9)), shape=(1,)
+        )
+        self.action_spec = Unbounded(shape=(1, 12))
+        self.reward_spec = Unbounded(shape=(1, 1))
+
+    def _obs(self):
+        joint = torch.stack(
+            [
+                torch.full((12,), 0.1 * (self.t + 1)),
+                -torch.arange(1.0, 13.0),
+                torch.full((12,), 0.4),
+            ],
+            -1,
+        )
+        body = torch.arange(1.0, 10.0) + 10 * self.t
+        false = torch.zeros(1, 1, dtype=torch.bool)
+        return TensorDict(
+            {
+                "joint_state": joint[None],
+                "body_state": body[None],
+                "done": false,
+                "terminated": false.clone(),
+                "truncated": false.clone(),
+            },  # fmt: skip
+            batch_size=[1],
+        )
+
+    def _reset(self, tensordict=None, **kwargs):
+        self.t = 0
+        return self._obs()
+
+    def _step(self, tensordict):
+        self.t += 1
+        return self._obs().set("reward", torch.zeros(1, 1))
+
+    def _set_seed(self, seed):
+        pass
+
+
+def test_each_derived_feature_against_a_hand_computation():
+    """action_scale 0.25 and joint_pos_scale 2 (not the defaults): tracking error =
+    0.25 * 0.4 - 0.1 (t + 1) / 2 = 0.05, 0.0, -0.05 at t = 0, 1, 2 (positive while the PD
+    target is ahead of the joint); gravity x, y are body_state[6:8] = 7, 8 (+10 t); the
+    trunk rates x, y are body_state[0:2] = 1, 2 (+10 t); all the same on every joint."""
+    env = TransformedEnv(ScriptedStates(), HistoryWindow(3, action_scale=0.25, joint_pos_scale=2.0))
+    td = env.reset()
+    for _ in range(2):
+        td = env.step(td.set("action", torch.zeros(1, 12)))["next"]
+    window = td[HISTORY][0]  # [J, T, 8], oldest step first: t = 0, 1, 2
+    assert td[HISTORY_MASK].tolist() == [[True, True, True]]
+    expected = {
+        "joint_pos": [0.1, 0.2, 0.3],
+        "prev_action": [0.4, 0.4, 0.4],
+        "tracking_error": [0.05, 0.0, -0.05],
+        "gravity_x": [7.0, 17.0, 27.0],
+        "gravity_y": [8.0, 18.0, 28.0],
+        "ang_vel_x": [1.0, 11.0, 21.0],
+        "ang_vel_y": [2.0, 12.0, 22.0],
+    }
+    for name, values in expected.items():
+        got = window[..., FEATURE_NAMES.index(name)]
+        torch.testing.assert_close(got, torch.tensor(values).expand(12, 3), msg=name)
+    joint_vel = window[..., FEATURE_NAMES.index("joint_vel")]
+    torch.testing.assert_close(joint_vel, -torch.arange(1.0, 13.0)[:, None].expand(12, 3))

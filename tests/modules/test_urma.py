@@ -274,8 +274,13 @@ def test_bf16_autocast(actor, critic):
         assert out[key].dtype == torch.float32, key
         assert torch.isfinite(out[key]).all(), key
     assert value.dtype == torch.float32 and torch.isfinite(value).all()
-    ref = actor(td.clone())
-    torch.testing.assert_close(out["loc"], ref["loc"], atol=5e-2, rtol=5e-2)
+    ref, ref_value = actor(td.clone()), critic(td.clone())["state_value"]
+    # bf16 keeps 8 mantissa bits: measured errors are ~0.6 % of the largest output (loc
+    # 2e-4 of 0.031, value 0.014 of 2.24); 3 % of the outputs' own size fails a wrong output.
+    for key, got, want in (("loc", out["loc"], ref["loc"]), ("value", value, ref_value)):
+        size = want.abs().max()
+        assert size > 0, key
+        assert (got - want).abs().max() <= 0.03 * size, key
     # Backward through the autocast graph works.
     with torch.autocast("cpu", dtype=torch.bfloat16):
         loss = actor(td.clone())["loc"].square().mean() + critic(td.clone())["state_value"].mean()

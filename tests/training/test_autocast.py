@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import io
 import re
 
 import pytest
@@ -12,16 +13,26 @@ from tensordict.nn import TensorDictModule
 from embodyrl.training import autocast as autocast_mod
 from embodyrl.training.autocast import Autocast, cpu_has_fast_bf16, resolve_bf16
 
+CPUINFO = "processor\t: 0\nmodel name\t: scripted\nflags\t\t: fpu sse2 avx2 {}\n\n"
 
-def test_auto_follows_cpuinfo():
-    try:
-        with open("/proc/cpuinfo", encoding="utf-8") as f:
-            flags = set(f.read().split())
-    except OSError:
-        flags = set()
-    expected = bool(flags & {"amx_bf16", "avx512_bf16"})
-    assert cpu_has_fast_bf16() is expected
-    assert resolve_bf16("auto") is expected
+
+@pytest.mark.parametrize(
+    ("flags", "fast"),
+    [
+        ("avx512f avx512_vnni", False),  # AVX-512 without its bf16 instructions
+        ("amx_tile amx_int8", False),  # AMX without the bf16 unit
+        ("avx512f avx512_bf16", True),
+        ("amx_bf16 amx_tile", True),
+    ],
+)
+def test_auto_follows_the_cpuinfo_flags(monkeypatch, flags, fast):
+    def scripted(path, *args, **kwargs):
+        assert path == "/proc/cpuinfo"
+        return io.StringIO(CPUINFO.format(flags))
+
+    monkeypatch.setattr(autocast_mod, "open", scripted, raising=False)
+    assert cpu_has_fast_bf16() is fast
+    assert resolve_bf16("auto") is fast
 
 
 def test_no_cpuinfo_means_no_bf16(monkeypatch):
