@@ -10,7 +10,7 @@ STAMP := $(VENV)/.installed
 # ARGS="seed=1"`; another preset: `make train ARGS="preset=embodiment"`.
 ARGS ?=
 
-.PHONY: install train test lint bench clean
+.PHONY: install train test lint bench clean gl-deps mutation mutation-smoke
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -26,13 +26,34 @@ train: $(STAMP)
 	$(BIN)/python recipes/ppo_urma.py preset=nominal $(ARGS)
 
 test: $(STAMP)
-	$(BIN)/ruff check embodyrl recipes tests benchmarks
-	$(BIN)/ruff format --check embodyrl recipes tests benchmarks
+	$(BIN)/ruff check embodyrl recipes tests benchmarks tools
+	$(BIN)/ruff format --check embodyrl recipes tests benchmarks tools
 	$(BIN)/python -m pytest tests
 
 lint: $(STAMP)
-	$(BIN)/ruff check --fix embodyrl recipes tests benchmarks
-	$(BIN)/ruff format embodyrl recipes tests benchmarks
+	$(BIN)/ruff check --fix embodyrl recipes tests benchmarks tools
+	$(BIN)/ruff format embodyrl recipes tests benchmarks tools
+
+# Headless rendering (tests/eval/test_video.py renders for real): EGL with Mesa's software
+# driver, installed from Debian only where missing (needs root; CI runs as root).
+GL_LIBS := libEGL.so.1 libEGL_mesa.so.0
+GL_DEBS := libegl1 libegl-mesa0 libgl1-mesa-dri
+gl-deps:
+	@missing=$$(for l in $(GL_LIBS); do ldconfig -p | grep -q "$$l" || echo "$$l"; done); \
+	if [ -n "$$missing" ]; then \
+		echo "installing $(GL_DEBS) (missing: $$missing)"; \
+		apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq \
+			--no-install-recommends $(GL_DEBS); \
+	fi
+
+# Mutation score per module (docs/testing.md); slow: not part of `make test`.
+# `make mutation MODULES="metrics history"` runs some; mutation-smoke runs the quick ones.
+MODULES ?=
+mutation: $(STAMP)
+	nice -n 19 $(BIN)/python tools/mutation.py $(MODULES)
+
+mutation-smoke: $(STAMP)
+	nice -n 19 $(BIN)/python tools/mutation.py --smoke
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/env_throughput.py
