@@ -53,6 +53,8 @@ class UniqueRows:
         flat = x.reshape(-1, *x.shape[split:])
         self.inverse: torch.Tensor | None = None
         self.rows = flat
+        if torch.compiler.is_exporting():  # torch.export: no data-dependent shapes either
+            return
         if flat.shape[0] < 2 or is_batchedtensor(x):  # vmap cannot batch a data-dependent shape
             return
         _, inverse = torch.unique(_row_keys(flat), return_inverse=True)

@@ -1,0 +1,73 @@
+"""Policy latency at batch 1 on one thread: the adaptive policy (history -> adapter -> URMA)
+eager and exported (torch.export), against the oracle policy (URMA told its body) eager and
+exported. Target: the adaptive policy <= 1 ms a call.
+
+python benchmarks/policy_latency.py [--policy base_policy] [--adapter adapter_explicit]
+    [--calls 2000]
+
+Prints the median and p90 milliseconds per call of each (the four called in turn, round
+after round) and the ratios against the eager oracle policy measured in the same run (the machine's load moves the milliseconds, much less
+the ratios); report ``uptime`` beside them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+
+import torch
+
+from embodyrl import zoo
+from embodyrl.modules.export import MeanAction, example_inputs, export_mean_action
+
+TARGET_MS = 1.0
+
+
+def latencies_ms(fns: dict, inputs: dict, calls: int) -> dict[str, tuple[float, float]]:
+    """``{name: (median, p90) ms per call}`` of every ``fns[name](*inputs[name])``, called in
+    turn round after round (so a change of the machine's load hits all of them alike)."""
+    times: dict[str, list[float]] = {k: [] for k in fns}
+    with torch.no_grad():
+        for i in range(calls + max(20, calls // 10)):
+            for name, fn in fns.items():
+                t0 = time.perf_counter()
+                fn(*inputs[name])
+                if i >= max(20, calls // 10):  # the first rounds warm up
+                    times[name].append(time.perf_counter() - t0)
+    out = {}
+    for name, ts in times.items():
+        t = torch.tensor(ts) * 1e3
+        out[name] = (t.median().item(), t.quantile(0.9).item())
+    return out
+
+
+def main(argv: list[str] | None = None) -> dict[str, tuple[float, float]]:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--policy", default="base_policy")
+    parser.add_argument("--adapter", default="adapter_explicit")
+    parser.add_argument("--calls", type=int, default=2000)
+    args = parser.parse_args(argv)
+    torch.set_num_threads(1)
+    adaptive, _ = zoo.load_adaptive_policy(args.policy, args.adapter)
+    oracle, _ = zoo.load_policy(args.policy)
+    fns, inputs = {}, {}
+    for name, actor in (("oracle", oracle.eval()), ("adaptive", adaptive.eval())):
+        fns[f"{name} eager"] = MeanAction(actor).eval()
+        fns[f"{name} exported"] = export_mean_action(actor).module()
+        x = example_inputs(actor, 1)
+        inputs[f"{name} eager"] = inputs[f"{name} exported"] = x
+    rows = latencies_ms(fns, inputs, args.calls)
+    base = rows["oracle eager"][0]
+    print(f"batch 1, 1 thread, {args.calls} calls; load average {os.getloadavg()[0]:.2f}")
+    print(f"{'policy':>18} {'median ms':>10} {'p90 ms':>8} {'/ oracle eager':>15}")
+    for name, (med, p90) in rows.items():
+        print(f"{name:>18} {med:10.3f} {p90:8.3f} {med / base:15.2f}")
+    best = min(rows["adaptive eager"][0], rows["adaptive exported"][0])
+    verdict = "met" if best <= TARGET_MS else "NOT met"
+    print(f"adaptive policy target <= {TARGET_MS} ms: {verdict} ({best:.3f} ms)")
+    return rows
+
+
+if __name__ == "__main__":
+    main()

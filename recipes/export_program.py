@@ -1,0 +1,51 @@
+"""Export a shipped (or trained) policy's mean action with ``torch.export`` (``.pt2``).
+
+python recipes/export_program.py base_policy adapter_explicit runs/export    # the adaptive pair
+python recipes/export_program.py base_policy none runs/export                # the oracle policy
+python recipes/export_program.py <policy.pt> <adapter.pt> <out dir>          # files work too
+
+Writes ``<out>/<name>.pt2`` (reload: ``embodyrl.modules.export.load_exported``) and
+``<out>/<name>.json``: the input keys in call order with their shapes, the source files'
+sha256 and the largest difference from the eager policy (refused above 1e-5).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import torch
+
+from embodyrl.io import file_sha256
+from embodyrl.modules.adaptive_policy import load_adaptive_policy
+from embodyrl.modules.export import write_export
+from embodyrl.modules.loading import load_policy
+from embodyrl.zoo import resolve
+
+
+def main(argv: list[str] | None = None) -> dict:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("policy", help="a zoo name (base_policy) or a policy checkpoint")
+    parser.add_argument("adapter", help="a zoo name (adapter_explicit), a checkpoint, or none")
+    parser.add_argument("out", type=Path, help="the folder the program goes to")
+    args = parser.parse_args(argv)
+    torch.set_num_threads(1)  # tracing needs no threads; the machine may be shared
+    policy_file = resolve(args.policy, kind="policy")
+    sources = {"policy": {"path": str(policy_file), "sha256": file_sha256(policy_file)}}
+    if args.adapter == "none":
+        actor, _ = load_policy(policy_file)
+        name = "oracle_policy"
+    else:
+        adapter_file = resolve(args.adapter, kind="adapter")
+        sources["adapter"] = {"path": str(adapter_file), "sha256": file_sha256(adapter_file)}
+        actor, _ = load_adaptive_policy(policy_file, adapter_file)
+        name = "adaptive_policy"
+    info = {**write_export(actor.eval(), args.out / f"{name}.pt2"), "sources": sources}
+    (args.out / f"{name}.json").write_text(json.dumps(info, indent=2) + "\n")
+    print(json.dumps(info, indent=2))
+    return info
+
+
+if __name__ == "__main__":
+    main()

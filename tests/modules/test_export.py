@@ -1,0 +1,63 @@
+"""The adaptive policy (history -> adapter -> URMA) exported with torch.export: reloaded from
+its .pt2 file, it gives the eager module's mean action within 1e-5 at any batch size, and a
+call with the wrong inputs is refused."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+import torch
+from tensordict import TensorDict
+
+from embodyrl import zoo
+from embodyrl.keys import HISTORY, HISTORY_MASK, LOC
+from embodyrl.modules.export import MeanAction, example_inputs, load_exported, write_export
+from recipes.export_program import main as export_recipe
+
+
+@pytest.fixture(scope="module")
+def adaptive():
+    actor, _ = zoo.load_adaptive_policy("base_policy", "adapter_explicit")
+    return actor.eval()
+
+
+def test_mean_action_is_the_actors_deterministic_action(adaptive):
+    x = example_inputs(adaptive, 3)
+    td = dict(zip(adaptive.in_keys, x, strict=True))
+    with torch.no_grad():
+        out = adaptive.module[0](TensorDict(td, batch_size=[3]))
+        assert torch.equal(MeanAction(adaptive)(*x), out.get(LOC))
+    assert adaptive.in_keys[:2] == [HISTORY, HISTORY_MASK]
+
+
+def test_the_reloaded_program_equals_the_eager_policy(adaptive, tmp_path):
+    info = write_export(adaptive, tmp_path / "adaptive.pt2")
+    program = load_exported(tmp_path / "adaptive.pt2")
+    eager = MeanAction(adaptive)
+    with torch.no_grad():
+        for batch, seed in ((1, 5), (4, 6), (33, 7)):  # the batch size is dynamic
+            x = example_inputs(adaptive, batch, seed)
+            torch.testing.assert_close(program(*x), eager(*x), atol=1e-5, rtol=0)
+    assert info["max_abs_diff"] <= 1e-5
+    assert [i["key"] for i in info["inputs"]] == [
+        "history",
+        "history_mask",
+        "joint_state",
+        "body_state",
+    ]
+    assert info["inputs"][0]["shape"] == ["B", 12, 20, 8]
+
+
+def test_a_call_with_missing_inputs_is_refused(adaptive):
+    x = example_inputs(adaptive, 1)
+    with pytest.raises(ValueError, match="expected 4 inputs"):
+        MeanAction(adaptive)(*x[:3])
+
+
+def test_the_recipe_exports_the_oracle_policy_by_name(tmp_path):
+    info = export_recipe(["base_policy", "none", str(tmp_path)])
+    assert (tmp_path / "oracle_policy.pt2").is_file()
+    assert json.loads((tmp_path / "oracle_policy.json").read_text())["sources"]["policy"]["sha256"]
+    assert info["max_abs_diff"] <= 1e-5
+    assert info["inputs"][0]["key"] == ["embodiment", "joint_description"]
