@@ -6,8 +6,8 @@ python benchmarks/policy_latency.py [--policy base_policy] [--adapter adapter_ex
     [--calls 2000]
 
 Prints the median and p90 milliseconds per call of each (the four called in turn, round
-after round) and the ratios against the eager oracle policy measured in the same run (the machine's load moves the milliseconds, much less
-the ratios); report ``uptime`` beside them.
+after round) and the ratios against the eager oracle policy measured in the same run (the
+machine's load moves the milliseconds, much less the ratios); report ``uptime`` beside them.
 """
 
 from __future__ import annotations
