@@ -1,13 +1,12 @@
 """embodyrl: TorchRL components for quadruped locomotion that adapts online to a changing body."""
 
-import ctypes.util as _ctypes_util
-import os as _os
+from embodyrl.gl import choose_headless_gl as _choose_headless_gl
+from embodyrl.gl import import_mjcf as _import_mjcf
 
-# Headless rendering: use OSMesa when its library is installed (Debian: libosmesa6), else
-# leave MUJOCO_GL unset so dm_control picks what works. Forcing osmesa without the library
-# breaks ``import mujoco``.
-if "MUJOCO_GL" not in _os.environ and _ctypes_util.find_library("OSMesa"):
-    _os.environ["MUJOCO_GL"] = "osmesa"
-    _os.environ.setdefault("PYOPENGL_PLATFORM", "osmesa")
+# Headless rendering: before anything imports mujoco, pick EGL (then OSMesa) when there is no
+# display and MUJOCO_GL is unset. Under EGL, dm_control is imported now with its renderer off:
+# its EGL display would make a later `import triton` segfault (embodyrl/gl.py).
+if _choose_headless_gl() == "egl":
+    _import_mjcf()
 
 __version__ = "0.1.0"

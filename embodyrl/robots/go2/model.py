@@ -56,13 +56,15 @@ Sensor data layout (``data.sensordata``, 37 values, in this order)
 
 from __future__ import annotations
 
-# Importing this module runs embodyrl/__init__.py first (it sets MUJOCO_GL before mujoco and
-# dm_control pick a GL backend), so no explicit `import embodyrl` is needed here.
+# Importing this module runs embodyrl/__init__.py first (it sets MUJOCO_GL before mujoco
+# picks a GL backend); dm_control comes without its renderer (embodyrl/gl.py: EGL + triton).
 import mujoco
 import numpy as np
-from dm_control import mjcf
 
+from embodyrl.gl import import_mjcf
 from embodyrl.robots.go2 import constants as C
+
+mjcf = import_mjcf()
 
 # Collision bitmasks.
 FLOOR_CONTYPE, FLOOR_CONAFFINITY = 1, 1
