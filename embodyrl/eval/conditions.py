@@ -20,6 +20,8 @@ from embodyrl.eval.estimates import ADAPTIVE, AdaptiveProbe, estimate_metrics, s
 from embodyrl.eval.locomotion import evaluate_trials
 from embodyrl.eval.metrics import FailureRule, summarize
 from embodyrl.eval.rollout import base_go2
+from embodyrl.eval.threads import EVAL_TORCH_THREADS
+from embodyrl.eval.threads import torch_threads as threads_for_eval
 from embodyrl.eval.video import playback_fps, record_episode
 from embodyrl.logging import write_gif
 from embodyrl.tasks.band import EvaluationBand
@@ -58,6 +60,7 @@ def evaluate_conditions(
     rule: FailureRule | None = None,
     on_result: ResultCallback | None = None,
     adaptive: AdaptiveProbe | None = None,
+    torch_threads: int | None = EVAL_TORCH_THREADS,
 ) -> dict[str, dict[str, dict[str, Any]]]:
     """``{condition: {description: summary}}`` for every condition and description probe.
 
@@ -69,7 +72,8 @@ def evaluate_conditions(
     and adds its estimate errors to the summary (:func:`~embodyrl.eval.estimates.
     summarize_estimates`). Every description rebuilds its env from ``seed``, so
     ``descriptions=["adaptive"]`` alone gives exactly the adaptive rows of a run that also
-    has the Oracle and No Adaptation rows; an empty list is refused.
+    has the Oracle and No Adaptation rows; an empty list is refused. torch runs on
+    ``torch_threads`` threads meanwhile (:mod:`embodyrl.eval.threads`; None: unchanged).
     """
     conds = as_conditions(conditions)
     names = [description_name(d) for d in descriptions]
@@ -82,6 +86,15 @@ def evaluate_conditions(
         raise ValueError(
             f"description {ADAPTIVE!r} needs an adaptive policy (the recipe's adapter=<checkpoint>)"
         )
+    with threads_for_eval(torch_threads):
+        return _evaluate(
+            policy, conds, names, trials, seed, env_cfg, num_steps, band, rule, on_result, adaptive
+        )
+
+
+def _evaluate(
+    policy, conds, names, trials, seed, env_cfg, num_steps, band, rule, on_result, adaptive
+):
     results: dict[str, dict[str, dict[str, Any]]] = {c.name: {} for c in conds}
     for group in group_by_command(conds):
         for name in names:
