@@ -3,6 +3,8 @@ OpenGL backend is a clear error (the periodic evaluator only warns: tests/eval/t
 
 from __future__ import annotations
 
+import os
+
 import mujoco
 import numpy as np
 import pytest
@@ -90,11 +92,18 @@ def test_no_gl_is_a_clear_error(monkeypatch):
 
 
 def test_real_headless_render():
-    """The real renderer (OSMesa or EGL): the robot is in the picture, on the checker floor."""
-    env = make_env(1, seed=0)
-    try:
-        frames = record_episode(env, policy_for(env), num_steps=1, width=64, height=48)
-    except RuntimeError as e:
-        pytest.skip(f"no headless OpenGL on this machine: {e}")
-    assert frames.shape == (1, 48, 64, 3) and frames.dtype == np.uint8
-    assert frames.std() > 10  # not a blank image
+    """The real renderer (EGL, else OSMesa, as ``import embodyrl`` picks without a display):
+    a picture that is not blank, the same for the same trials, and that changes as the robot
+    moves. CI installs the libraries (Makefile: gl-deps), so there it never skips."""
+    if not (os.environ.get("CI") or os.environ.get("MUJOCO_GL") or os.environ.get("DISPLAY")):
+        pytest.skip("no EGL or OSMesa library found: `make gl-deps` installs them")
+
+    def frames():
+        env = make_env(1, seed=0)
+        return record_episode(env, policy_for(env), num_steps=9, every=4, width=64, height=48)
+
+    first, again = frames(), frames()
+    assert first.shape == (3, 48, 64, 3) and first.dtype == np.uint8
+    assert first[0].std() > 10  # not a blank image
+    np.testing.assert_array_equal(first, again)
+    assert (first[0] != first[-1]).any(-1).mean() > 0.01  # the robot moved in the picture
