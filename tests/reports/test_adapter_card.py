@@ -7,11 +7,14 @@ import json
 import shutil
 
 import pytest
+import torch
 from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 
 from embodyrl.checkpoint import load_checkpoint
 from embodyrl.data import Collection
+from embodyrl.inference import ADAPTER_FORMAT
+from embodyrl.io import file_sha256
 from embodyrl.modules.adapters import AdapterConfig
 from embodyrl.reports.adapter_card import (
     BASE_POLICY,
@@ -45,8 +48,10 @@ def test_export_writes_every_file_and_the_card_shows_best_pt(run, tmp_path):
     out = tmp_path / "adapter_explicit_lstm"
     card = export_adapter(run, out, notes="a smoke adapter")
     assert card == out / "MODEL_CARD.md" and {p.name for p in out.iterdir()} == FILES
-    assert (out / "adapter.pt").read_bytes() == (run / "best.pt").read_bytes()
-    best = load_checkpoint(run / "best.pt")
+    best, shipped = load_checkpoint(run / "best.pt"), load_checkpoint(out / "adapter.pt")
+    assert shipped["format"] == ADAPTER_FORMAT and "optimizer" not in shipped  # inference form
+    assert shipped["converted_from"]["sha256"] == file_sha256(run / "best.pt")
+    assert all(torch.equal(v, best["adapter"][k]) for k, v in shipped["adapter"].items())
     text = card.read_text()
     assert "a smoke adapter" in text and f"best, step {best['step']})" in text
     for group in ("nominal", "torque_limit", "range_min", "range_max", "trunk_mass"):
@@ -71,7 +76,9 @@ def test_rerender_is_idempotent_and_uses_only_the_folder(run, tmp_path):
     moved = tmp_path / "b"
     shutil.copytree(out, moved)
     assert render_adapter_card(out).read_text() == first
-    assert render_adapter_card(moved).read_text() == first.replace("card: a\n", "card: b\n")
+    renamed = first.replace("# a\n", "# b\n", 1)
+    renamed = renamed.replace('"base_policy", "a")', '"base_policy", "b")')
+    assert render_adapter_card(moved).read_text() == renamed  # the folder's name only
 
 
 def test_eval_json_without_an_adaptive_row_is_said(run, tmp_path):
