@@ -26,13 +26,13 @@ train: $(STAMP)
 	$(BIN)/python recipes/ppo_urma.py preset=nominal $(ARGS)
 
 test: $(STAMP)
-	$(BIN)/ruff check embodyrl recipes tests benchmarks tools
-	$(BIN)/ruff format --check embodyrl recipes tests benchmarks tools
+	$(BIN)/ruff check embodyrl recipes tests benchmarks tools experiments
+	$(BIN)/ruff format --check embodyrl recipes tests benchmarks tools experiments
 	$(BIN)/python -m pytest tests
 
 lint: $(STAMP)
-	$(BIN)/ruff check --fix embodyrl recipes tests benchmarks tools
-	$(BIN)/ruff format embodyrl recipes tests benchmarks tools
+	$(BIN)/ruff check --fix embodyrl recipes tests benchmarks tools experiments
+	$(BIN)/ruff format embodyrl recipes tests benchmarks tools experiments
 
 # Headless rendering (tests/eval/test_video.py renders for real): EGL with Mesa's software
 # driver, installed from Debian only where missing (needs root; CI runs as root).
