@@ -18,7 +18,7 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 
-from embodyrl.io import file_sha256
+from embodyrl.io import verify_sha256
 
 __all__ = [
     "MODELS",
@@ -96,17 +96,8 @@ def model_path(
     path = artifacts_root(root) / entry.folder / entry.file
     if not path.is_file():
         raise FileNotFoundError(f"shipped model {name!r} not found at {path}")
-    _verify_sha256(path, entry.sha256, what=f"shipped model {name!r}")
+    verify_sha256(path, entry.sha256, what=f"shipped model {name!r}")
     return path
-
-
-def _verify_sha256(path: Path, expected: str, *, what: str) -> None:
-    actual = file_sha256(path)
-    if actual != expected:
-        raise ValueError(
-            f"{what}: {path} has sha256 {actual[:12]}, the registry expects {expected[:12]} "
-            "(a changed or corrupt file; re-fetch it, or re-export and update embodyrl.zoo)"
-        )
 
 
 def resolve(name_or_path: str | os.PathLike, kind: str | None = None) -> Path:
