@@ -34,6 +34,7 @@ from pathlib import Path
 from typing import Any
 
 from embodyrl.eval.descriptions import ADAPTABLE, ADAPTIVE, LABELS, NOMINAL, TRUE
+from embodyrl.eval.srel import GAP, NO_GAP, ORACLE_BELOW, gap_status, share_closed
 from embodyrl.io import file_md5
 from embodyrl.reports.tables import markdown_table, survival_cell
 
@@ -44,7 +45,6 @@ SURVIVAL_CONDITIONS = ("fr_leg_0.3", "payload_5kg")
 #: Protocol fields that must agree (the same trials); ``episode_s`` where both record it.
 SAME_TRIALS = ("checkpoint_md5", "seed", "trials", "band", "failure")
 
-GAP, NO_GAP, ORACLE_BELOW = "gap", "no gap", "oracle below"
 
 #: The metrics of each row kept in ``adaptation.json`` (those present in the input).
 ROW_METRICS = (
@@ -119,20 +119,6 @@ def _check_same_trials(label: str, base: Mapping[str, Any], other: Mapping[str, 
 
 def _interval(s: Mapping[str, Any], key: str = "return") -> tuple[float, float]:
     return s[f"{key}_ci_low"], s[f"{key}_ci_high"]
-
-
-def gap_status(oracle: Mapping[str, Any], no_adaptation: Mapping[str, Any]) -> str:
-    """``gap`` where the Oracle's return interval lies above No Adaptation's, ``oracle below``
-    where it lies below, ``no gap`` where they overlap."""
-    (o_low, o_high), (n_low, n_high) = _interval(oracle), _interval(no_adaptation)
-    if o_low > n_high:
-        return GAP
-    return ORACLE_BELOW if o_high < n_low else NO_GAP
-
-
-def share_closed(r_adapter: float, r_oracle: float, r_no_adaptation: float) -> float:
-    """S = (R_adapter - R_NA) / (R_Oracle - R_NA): 0 at No Adaptation, 1 at the Oracle."""
-    return (r_adapter - r_no_adaptation) / (r_oracle - r_no_adaptation)
 
 
 def _condition(rows: dict[str, dict[str, Any]], adapters: list[str]) -> dict[str, Any]:
