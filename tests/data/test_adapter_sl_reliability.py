@@ -24,6 +24,7 @@ from embodyrl.training import adapter_sl
 from embodyrl.training.adapter_sl import BEST, LATEST, train_adapter
 from tests.data.conftest import ROOT
 from tests.data.test_adapter_sl_training import _one_thread  # noqa: F401 (autouse: one thread)
+from tests.training.test_signals import default_signals
 
 RECIPE = ROOT / "recipes" / "adapter_sl.py"
 
@@ -218,6 +219,7 @@ def test_a_signal_saves_the_adapter_run_after_its_stdout_died(tiny_dataset, tmp_
         env=env,
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,
+        preexec_fn=default_signals,
     )
 
     def wait_for_rows(n: int) -> None:

@@ -27,7 +27,8 @@ def run(script: str, *args: str, cwd: Path) -> subprocess.CompletedProcess:
 
 def test_a_command_no_env_accepts_is_named_before_any_env_is_built():
     with pytest.raises(ValueError, match=r"eval\.conditions: condition 'sprint'.*commands\.vx"):
-        check_condition_envs("eval.conditions", named_conditions("x", [FAST]), {})
+        sprint = {"name": "sprint", "command": {"vx": 50}}  # FAST, as Python values
+        check_condition_envs("eval.conditions", named_conditions("x", [sprint]), {})
     with pytest.raises(ValueError, match=r"videos=\['bogus'\] is not allowed: unknown condition"):
         named_conditions("videos", ["bogus"])
 
@@ -59,7 +60,7 @@ def test_the_ppo_recipe_refuses_the_condition_before_training(tmp_path):
     [
         ("videos=[bogus]", "videos=['bogus'] is not allowed"),
         ("export_dir={file}/sub", "export_dir="),
-        ("criteria={{nominal: {{survival: high}}}}", "criteria.nominal.survival='high'"),
+        ("criteria={nominal: {survival: high}}", "criteria.nominal.survival='high'"),
         (f"eval_conditions=[{FAST}]", "condition 'sprint' is not allowed"),
     ],
 )
@@ -68,6 +69,7 @@ def test_the_evaluator_refuses_bad_settings_before_evaluating(tmp_path, override
     blocker.write_text("not a folder")
     run_dir = tmp_path / "run"
     args = [f"checkpoint={POLICY}", "trials=2", "num_steps=5", f"hydra.run.dir={run_dir}"]
-    out = run("evaluate_locomotion.py", *args, override.format(file=blocker), cwd=tmp_path)
+    override = override.replace("{file}", str(blocker))
+    out = run("evaluate_locomotion.py", *args, override, cwd=tmp_path)
     assert out.returncode != 0 and message in out.stderr, out.stderr[-3000:]
     assert not (run_dir / "eval_partial.json").exists()  # nothing was evaluated

@@ -43,10 +43,24 @@ def wait_for_rows(proc: subprocess.Popen, run_dir: Path, n: int, timeout: float 
         time.sleep(0.05)
 
 
+def default_signals() -> None:
+    """In the child: the signals' default actions (a test run in the background inherits
+    SIGINT ignored, and an ignored signal stays ignored by design)."""
+    for signum in SIGNALS:
+        signal.signal(signum, signal.SIG_DFL)
+
+
 def start(run_dir: Path, stdout) -> subprocess.Popen:
     env = {**os.environ, "OMP_NUM_THREADS": "1", "WANDB_MODE": "disabled"}
     cmd = [sys.executable, str(RECIPE), *ENDLESS, f"hydra.run.dir={run_dir}"]
-    return subprocess.Popen(cmd, cwd=REPO, env=env, stdout=stdout, stderr=subprocess.STDOUT)
+    return subprocess.Popen(
+        cmd,
+        cwd=REPO,
+        env=env,
+        stdout=stdout,
+        stderr=subprocess.STDOUT,
+        preexec_fn=default_signals,
+    )
 
 
 @pytest.mark.parametrize("signum", SIGNALS, ids=lambda s: signal.Signals(s).name)
