@@ -176,7 +176,8 @@ def test_resuming_a_finished_run_trains_nothing(tmp_path, capsys):
     assert resumed.train() == {}
     assert resumed.counters["iteration"] == SMOKE_ITERATIONS
     out = capsys.readouterr()
-    assert "already finished at iteration 3: nothing to train" in out.out + out.err
+    said = out.out + out.err
+    assert "already finished at iteration 3: it reached total_frames; nothing to train" in said
     assert steps_of(read_csv(tmp_path)[1]) == [1, 2, 3]
 
 
