@@ -54,11 +54,31 @@ def test_one_joint_over_the_speed_limit_is_a_failure_and_the_rule_is_configurabl
     assert r["survival"] == 0.0 and r["overspeed"] == 1.0 and r["fell"] == 0.0
     assert r["time_to_failure_s"] == pytest.approx(9 * DT)
     assert r["joint_speed_max"] == pytest.approx(20.0)  # the failing step is in the distribution
-    assert r["joint_speed_p50"] == pytest.approx(1.0)
+    assert r["joint_speed_p50"] == pytest.approx(1.0) and r["joint_speed_p99"] == pytest.approx(1.0)
     lenient = evaluate_policy(walker(spike_step=[10]), still_policy(), rule=FailureRule(25.0))
     off = evaluate_policy(walker(spike_step=[10]), still_policy(), rule=FailureRule(None))
     assert lenient["survival"] == 1.0 and off["survival"] == 1.0
     assert off["joint_speed_max"] == pytest.approx(20.0)
+
+
+@pytest.mark.parametrize(
+    ("spike", "fails"),
+    [(14.99, False), (15.0, False), (15.01, True), (-15.01, True)],
+)
+def test_the_default_rule_fails_a_trial_only_above_15_rad_s(spike, fails):
+    """The paper: a trial fails when any joint velocity *exceeds* 15 rad/s, so exactly 15
+    survives; the sign of the velocity does not matter."""
+    r = evaluate_policy(walker(spike_step=[10], spike_speed=spike), still_policy())
+    assert r["survival"] == (0.0 if fails else 1.0)
+    assert r["overspeed"] == (1.0 if fails else 0.0)
+    assert r["time_alive_s"] == pytest.approx((9 if fails else T) * DT)
+    assert r["joint_speed_max"] == pytest.approx(abs(spike))
+
+
+def test_a_custom_limit_is_the_boundary():
+    at = evaluate_policy(walker(spike_step=[10]), still_policy(), rule=FailureRule(20.0))
+    below = evaluate_policy(walker(spike_step=[10]), still_policy(), rule=FailureRule(19.99))
+    assert at["survival"] == 1.0 and below["survival"] == 0.0 and below["overspeed"] == 1.0
 
 
 def test_a_circling_robot_scores_well_in_the_body_frame_but_goes_nowhere():
@@ -80,6 +100,45 @@ def test_a_turning_command_is_followed_along_its_arc():
     assert r["heading_deviation_rad"] == pytest.approx(0.0, abs=1e-4)
 
 
+def test_a_fast_turn_is_measured_with_the_mid_step_heading():
+    """At 3 rad/s the heading turns 0.06 rad a step: measuring along the heading at the start
+    or the end of each step instead of its middle loses 0.2 % of the distance."""
+    robots = walker(command=[[0.5, 0.0, 3.0]], yaw_rate=[3.0], start_yaw=[0.5])
+    r = evaluate_policy(robots, still_policy())
+    assert r["distance_m"] == pytest.approx(r["commanded_distance_m"], rel=2e-5)
+    assert r["heading_deviation_rad"] == pytest.approx(0.0, abs=1e-4)
+
+
+def test_a_sideways_command_is_measured_in_the_world_frame():
+    robots = walker(command=[[0.0, 0.5, 0.0]], velocity=[[0.0, 0.5]], start_yaw=[1.0])
+    r = evaluate_policy(robots, still_policy())
+    assert r["distance_m"] == pytest.approx(r["commanded_distance_m"], rel=1e-5)
+    assert r["vy"] == pytest.approx(0.5) and r["cmd_vy"] == pytest.approx(0.5)
+    assert r["vx"] == pytest.approx(0.0) and r["cmd_vx"] == pytest.approx(0.0)
+
+
+def test_the_heading_at_failure_is_the_last_counted_step():
+    """Yawing at 1.5 rad/s under a 0.5 rad/s command: a fall on the 2nd step keeps one step
+    (heading 0.03 rad against 0.01 commanded); a fall on the 1st keeps none (no deviation)."""
+    robots = walker(
+        n=3,
+        command=[[0.5, 0.0, 0.5], [0.5, 0.0, 1.0], [0.5, 0.0, 0.5]],
+        yaw_rate=[1.5, 1.0, 1.5],
+        fall_step=[2, None, 1],
+    )
+    per_trial = evaluate_trials(robots, still_policy())
+    assert per_trial.batch_size == (3,)
+    torch.testing.assert_close(
+        per_trial["heading_deviation_rad"], torch.tensor([0.02, 0.0, 0.0]), atol=1e-5, rtol=0
+    )
+
+
+def test_an_overspeed_on_the_last_step_still_fails():
+    r = evaluate_policy(walker(spike_step=[T]), still_policy())
+    assert r["survival"] == 0.0 and r["overspeed"] == 1.0 and r["fell"] == 0.0
+    assert r["time_alive_s"] == pytest.approx((T - 1) * DT)
+
+
 def test_trials_are_summarised_together_and_separately():
     robots = walker(n=4, fall_step=[None, 5, None, 30], spike_step=[None, None, 12, None])
     per_trial = evaluate_trials(robots, still_policy())
@@ -87,9 +146,13 @@ def test_trials_are_summarised_together_and_separately():
     assert per_trial["fell"].tolist() == [False, True, False, True]
     assert per_trial["overspeed"].tolist() == [False, False, True, False]
     torch.testing.assert_close(per_trial["time_alive_s"], torch.tensor([50, 4, 11, 29]) * DT)
+    assert per_trial["fail_step"].tolist() == [50, 4, 11, 29]
     r = evaluate_policy(walker(n=4, fall_step=[None, 5, None, 30]), still_policy())
     assert r["trials"] == 4 and r["survival"] == 0.5
     assert (r["survival_ci_low"], r["survival_ci_high"]) == pytest.approx(wilson_interval(2, 4))
+    returns = mean_interval(torch.tensor([50.0, 4.0, 50.0, 29.0]))
+    assert (r["return"], r["return_ci_low"], r["return_ci_high"]) == pytest.approx(returns)
+    assert r["blowup"] == 0.0
 
 
 def test_num_steps_must_stay_inside_the_first_episode():
@@ -97,6 +160,7 @@ def test_num_steps_must_stay_inside_the_first_episode():
         evaluate_policy(walker(), still_policy(), num_steps=51)
     short = evaluate_policy(walker(), still_policy(), num_steps=10)
     assert short["episode_s"] == pytest.approx(10 * DT) and short["return"] == 10
+    assert short["progress_speed"] == pytest.approx(0.5, rel=1e-5)  # 0.1 m in 0.2 s
 
 
 def test_wilson_interval_values():
@@ -112,6 +176,12 @@ def test_mean_interval_of_the_return():
     mean, low, high = mean_interval(torch.tensor([1.0, 2.0, 3.0, 4.0]))
     half = 1.959964 * math.sqrt(5 / 3) / 2
     assert (mean, low, high) == pytest.approx((2.5, 2.5 - half, 2.5 + half))
+
+
+def test_mean_interval_of_two_and_of_one():
+    mean, low, high = mean_interval(torch.tensor([1.0, 3.0]))
+    assert (mean, low, high) == pytest.approx((2.0, 2.0 - 1.959964, 2.0 + 1.959964))
+    assert mean_interval(torch.tensor([4.0])) == (4.0, 4.0, 4.0)
 
 
 def test_failure_rule_rejects_nonsense():
