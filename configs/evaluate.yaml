@@ -1,0 +1,16 @@
+# The paper's experiments (docs/evaluation.md, "The paper's experiments"):
+#   python recipes/evaluate.py experiment=sweeps           # or abrupt, hardware, gaits
+#   python recipes/evaluate.py experiment=hardware size=smoke experiment.trials=4
+# Each writes results.json, table.csv and PNG plots to out_dir, with partial.json after every
+# (condition, model) pair: the same command resumes an interrupted run.
+defaults:
+  - experiment: hardware
+  - _self_
+size: full        # full | smoke (the experiment file's smoke: overrides)
+out_dir: null     # default: runs/evaluate/<experiment>_<size>
+
+hydra:
+  run:
+    dir: runs/evaluate/hydra/${now:%Y-%m-%d_%H-%M-%S}
+  job:
+    chdir: false

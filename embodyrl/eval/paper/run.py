@@ -1,0 +1,228 @@
+"""An experiment's trials: every (condition, model) pair on the same seeded trials, one env
+batch each, with a progress line and a partial-results file that a rerun resumes from."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import torch
+from tensordict.nn import TensorDictSequential
+
+from embodyrl.eval.change import summarize_split
+from embodyrl.eval.convergence import convergence_times, summarize_convergence
+from embodyrl.eval.descriptions import probe_policy
+from embodyrl.eval.estimates import (
+    AdaptiveProbe,
+    estimate_metrics,
+    load_adaptive_probe,
+    summarize_estimates,
+)
+from embodyrl.eval.locomotion import evaluate_trials
+from embodyrl.eval.metrics import FailureRule, summarize
+from embodyrl.eval.paper.config import DESCRIPTION, NOT_TRAINED, ExperimentConfig
+from embodyrl.eval.paper.probes import (
+    FOOT_CONTACT,
+    MASS_EST,
+    MASS_TRUE,
+    WIDTH_EST,
+    WIDTH_TRUE,
+    ChangeRecord,
+    FootContact,
+)
+from embodyrl.eval.rollout import base_go2
+from embodyrl.eval.threads import torch_threads
+from embodyrl.modules.loading import load_policy
+from embodyrl.tasks.band import EvaluationBand
+from embodyrl.tasks.condition_env import change_index, make_condition_env
+from embodyrl.tasks.conditions import Change, Condition, parse_condition, resolve_conditions
+from embodyrl.zoo import resolve
+
+PARTIAL = "partial.json"
+SWEEP_TERMS = {
+    "fr_leg": lambda v: {"joint_limit_scale": {"FR": v}},
+    "all_legs": lambda v: {"joint_limit_scale": v},
+    "trunk_mass": lambda v: {"trunk_mass_offset": v},
+}
+
+
+def sweep_point(axis: str, value: float) -> str:
+    return f"{axis}_{value:g}"
+
+
+def experiment_conditions(cfg: ExperimentConfig) -> list[Condition]:
+    """The conditions of ``cfg``: sweep points, or its named / inline conditions (with
+    ``change_at_s`` replacing their change time)."""
+    if cfg.kind == "sweeps":
+        return [
+            parse_condition(
+                {"name": sweep_point(axis, v), "command": cfg.command, **SWEEP_TERMS[axis](v)}
+            )
+            for axis, values in cfg.sweeps.items()
+            for v in values
+        ]
+    conds = resolve_conditions(cfg.conditions)
+    if cfg.change_at_s is not None:
+        conds = [
+            dataclasses.replace(c, change=Change(float(cfg.change_at_s), c.change.values))
+            if c.change is not None
+            else c
+            for c in conds
+        ]
+    return conds
+
+
+@dataclasses.dataclass
+class Setup:
+    """What every trial batch of an experiment shares."""
+
+    cfg: ExperimentConfig
+    policy: Any
+    env_cfg: dict | None
+    band: EvaluationBand | None
+    adaptive: dict[str, AdaptiveProbe]
+    sources: dict[str, str]
+
+
+def make_setup(cfg: ExperimentConfig) -> Setup:
+    """Load the base policy and the adapters the models need (zoo names or files)."""
+    policy_file = resolve(cfg.policy, kind="policy")
+    policy, state = load_policy(policy_file)
+    env_cfg = state["config"].get("env")
+    band = None if cfg.band is None else EvaluationBand(**cfg.band)
+    adaptive, sources = {}, {"policy": str(policy_file)}
+    for model in ("explicit", "latent"):
+        if model in cfg.models:
+            adapter_file = resolve(cfg.adapters[model], kind="adapter")
+            adaptive[model], _ = load_adaptive_probe(policy_file, adapter_file, env_cfg)
+            sources[model] = str(adapter_file)
+    return Setup(cfg, policy, env_cfg, band, adaptive, sources)
+
+
+def _convergence(kept, cond: Condition, index: int, end: torch.Tensor, dt: float) -> dict:
+    """Convergence of the changed quantity's estimate, and its mean trace against the truth."""
+    changed = cond.change.values
+    if "trunk_mass_offset" in changed:
+        est, true = kept.get(MASS_EST)[..., 0], kept.get(MASS_TRUE)[..., 0]
+        quantity = "trunk_mass"
+    elif "joint_limit_scale" in changed and WIDTH_EST in kept.keys(include_nested=True):
+        est, true = kept.get(WIDTH_EST)[..., 0], kept.get(WIDTH_TRUE)[..., 0]
+        quantity = "fr_range_width"
+    else:
+        return {}
+    times = convergence_times(est, true[:, index], true[:, index + 1], index, dt, end)
+    return {
+        "quantity": quantity,
+        "dt": dt,
+        **summarize_convergence(times),
+        "estimate_mean": est.mean(0).tolist(),
+        "truth_mean": true.mean(0).tolist(),
+    }
+
+
+def run_pair(setup: Setup, cond: Condition, model: str) -> dict[str, Any]:
+    """One (condition, model) result: the summary, its split at the change, and the
+    experiment's per-step extras (convergence for changes, trial 0's foot contacts)."""
+    cfg = setup.cfg
+    env = make_condition_env(cond, cfg.trials, cfg.seed, setup.env_cfg, setup.band)
+    index = change_index(cond, setup.env_cfg)
+    fed, keep = probe_policy_or_adaptive(setup, model, env)
+    if cfg.kind == "gaits":
+        env.append_transform(FootContact())
+        keep = (*keep, FOOT_CONTACT)
+    per_trial = evaluate_trials(env, fed, cfg.num_steps, FailureRule(), keep=keep, split_at=index)
+    dt = base_go2(env).dt
+    env.close()
+    out = summarize(per_trial, dt)
+    if index is not None:
+        out.update(summarize_split(per_trial, index, dt))
+    kept = per_trial.get("kept", None)
+    if model in setup.adaptive:
+        columns = setup.adaptive[model].columns
+        out.update(summarize_estimates(estimate_metrics(kept, per_trial["fail_step"], columns)))
+    if index is not None and kept is not None:
+        end = (per_trial["fail_step"] + 1).clamp(max=kept.shape[1])
+        conv = _convergence(kept, cond, index, end, dt)
+        if conv:
+            out["convergence"] = conv
+    if cfg.kind == "gaits":
+        out["foot_contact_trial0"] = kept.get(FOOT_CONTACT)[0].tolist()
+    return out
+
+
+def probe_policy_or_adaptive(setup: Setup, model: str, env) -> tuple[Any, tuple]:
+    """The policy module ``model`` runs on ``env`` and the per-step keys to keep."""
+    if model in setup.adaptive:
+        probe = setup.adaptive[model]
+        env.append_transform(probe.window())
+        record = ChangeRecord(probe.columns if probe.explicit else None)
+        keep = probe.keys + (tuple(record.out_keys) if setup.cfg.kind == "abrupt" else ())
+        return TensorDictSequential(probe.fed(), record), keep
+    return probe_policy(setup.policy, DESCRIPTION[model], setup.env_cfg), ()
+
+
+def _read_partial(path: Path, protocol: dict) -> dict:
+    if not path.is_file():
+        return {}
+    saved = json.loads(path.read_text())
+    for key, value in protocol.items():
+        if saved.get("protocol", {}).get(key) != value:
+            raise ValueError(
+                f"{path}: protocol.{key} is {saved.get('protocol', {}).get(key)!r}, this run's "
+                f"is {value!r}; use another out_dir or delete it to start again"
+            )
+    return saved.get("results", {})
+
+
+def run_experiment(
+    setup: Setup,
+    out_dir: str | Path,
+    protocol: dict,
+    progress: Callable[[str], None] = print,
+) -> dict[str, dict[str, Any]]:
+    """``{condition: {model: result}}`` for every pair, resuming from ``out_dir/partial.json``
+    (written after each pair); models not yet trained get ``{"status": "not trained"}``."""
+    cfg = setup.cfg
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / PARTIAL
+    results = _read_partial(path, protocol)
+    conds = experiment_conditions(cfg)
+    pairs = [(c, m) for c in conds for m in cfg.models]
+    start, done_now = time.monotonic(), 0
+    with torch_threads():
+        for i, (cond, model) in enumerate(pairs, 1):
+            row = results.setdefault(cond.name, {})
+            if model in row:
+                continue
+            if model in NOT_TRAINED:
+                row[model] = {"status": "not trained"}
+            else:
+                row[model] = run_pair(setup, cond, model)
+                done_now += 1
+            path.write_text(json.dumps({"protocol": protocol, "results": results}) + "\n")
+            rate = (time.monotonic() - start) / max(done_now, 1)
+            left = sum(1 for c, m in pairs[i:] if m not in results.get(c.name, {}))
+            progress(_bar(i, len(pairs), f"{cond.name} {model}", rate * left))
+    return results
+
+
+def _bar(i: int, n: int, what: str, eta_s: float, width: int = 24) -> str:
+    filled = int(width * i / n)
+    eta = "?" if math.isnan(eta_s) else f"{eta_s / 60:.1f} min"
+    return f"[{'#' * filled}{'.' * (width - filled)}] {i}/{n} {what} (ETA {eta})"
+
+
+__all__ = [
+    "Setup",
+    "experiment_conditions",
+    "make_setup",
+    "run_experiment",
+    "run_pair",
+    "sweep_point",
+]

@@ -1,0 +1,46 @@
+"""The paper's experiments as one command (docs/evaluation.md, "The paper's experiments").
+
+python recipes/evaluate.py experiment=sweeps       # FR / all-legs scale, trunk mass; S_rel
+python recipes/evaluate.py experiment=abrupt       # changes at 5 s; convergence time
+python recipes/evaluate.py experiment=hardware     # the paper's table, in simulation
+python recipes/evaluate.py experiment=gaits        # foot-contact timelines
+python recipes/evaluate.py experiment=hardware size=smoke   # tiny, for tests
+
+The experiment's settings are checked before any work; results go to ``out_dir`` with a
+``partial.json`` after every (condition, model) pair, so the same command resumes.
+"""
+
+from __future__ import annotations
+
+import shlex
+import sys
+from pathlib import Path
+
+import hydra
+from hydra.core.hydra_config import HydraConfig
+from omegaconf import DictConfig
+
+from embodyrl.config_utils import to_plain
+from embodyrl.eval.paper.config import experiment_config
+from embodyrl.eval.paper.outputs import write_outputs
+from embodyrl.eval.paper.run import experiment_conditions, make_setup, run_experiment
+from embodyrl.provenance import git_commit
+
+
+@hydra.main(config_path="../configs", config_name="evaluate", version_base="1.3")
+def main(cfg: DictConfig) -> None:
+    name = HydraConfig.get().runtime.choices["experiment"]
+    exp = experiment_config(to_plain(cfg.experiment), cfg.size)
+    experiment_conditions(exp)  # names and changes checked before any model is loaded
+    out_dir = Path(cfg.out_dir or f"runs/evaluate/{name}_{cfg.size}")
+    setup = make_setup(exp)
+    protocol = {"experiment": name, "size": cfg.size, "config": to_plain(cfg.experiment)}
+    protocol["sources"] = setup.sources
+    results = run_experiment(setup, out_dir, protocol)
+    protocol["command"], protocol["commit"] = shlex.join(["python", *sys.argv]), git_commit()
+    for path in write_outputs(out_dir, results, exp, protocol):
+        print(f"wrote {path}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,115 @@
+"""``recipes/evaluate.py experiment=<name>``: every experiment at smoke size on the shipped
+models (tables, plots, S_rel, the change split and convergence, foot contacts), resuming from
+its partial results, and bad experiment configs refused with the key and the value."""
+
+from __future__ import annotations
+
+import csv
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+
+from embodyrl.eval.paper.config import experiment_config
+from embodyrl.eval.paper.outputs import write_outputs
+from embodyrl.eval.paper.run import make_setup, run_experiment
+from embodyrl.paths import config_dir
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def spec(name: str) -> dict:
+    return yaml.safe_load((config_dir() / "experiment" / f"{name}.yaml").read_text())
+
+
+def run(name: str, out: Path, lines: list[str] | None = None):
+    cfg = experiment_config(spec(name), "smoke")
+    progress = ([] if lines is None else lines).append
+    results = run_experiment(make_setup(cfg), out, {"experiment": name}, progress)
+    return cfg, results, write_outputs(out, results, cfg, {"experiment": name})
+
+
+def test_hardware_smoke_writes_the_table_and_resumes_without_rerunning(tmp_path):
+    lines: list[str] = []
+    cfg, results, paths = run("hardware", tmp_path, lines)
+    assert [p.name for p in paths] == ["results.json", "table.csv", "hardware.png"]
+    rows = results["payload_5kg"]
+    assert rows["implicit"] == {"status": "not trained"}
+    assert rows["explicit"]["trials"] == 2 and "trunk_mass_abs_error_kg" in rows["explicit"]
+    norm = json.loads((tmp_path / "results.json").read_text())["normalised"]["payload_5kg"]
+    assert max(v["distance_m"] for v in norm.values()) == pytest.approx(1.0)
+    table = list(csv.DictReader((tmp_path / "table.csv").read_text().splitlines()))
+    assert {r["model"] for r in table} == {"No Adaptation", "Explicit", "Oracle", "Implicit"}
+    assert len(lines) == 4 and lines[-1].startswith("[") and "4/4" in lines[-1]
+    again: list[str] = []
+    _, resumed, _ = run("hardware", tmp_path, again)
+    assert again == [] and resumed == json.loads(json.dumps(results))  # nothing reran
+
+
+def test_sweeps_smoke_reports_s_rel_per_point(tmp_path):
+    _, results, paths = run("sweeps", tmp_path)
+    assert set(results) == {"fr_leg_0.1", "trunk_mass_5"} and paths[-1].name == "sweeps.png"
+    tables = json.loads((tmp_path / "results.json").read_text())
+    point = tables["s_rel"]["fr_leg_0.1"]["explicit"]
+    assert point["status"] in ("gap", "no gap", "oracle below")
+    assert (point["s_rel"] is None) == (point["status"] != "gap")
+    assert set(tables["s_rel_means"]) == {"fr_leg", "trunk_mass"}
+
+
+def test_abrupt_smoke_splits_at_the_change_and_times_convergence(tmp_path):
+    _, results, paths = run("abrupt", tmp_path)
+    r = results["payload_change_5kg"]["explicit"]
+    assert r["change_s"] == pytest.approx(0.2)
+    assert r["after_change"]["episode_s"] == pytest.approx(0.2)
+    conv = r["convergence"]
+    assert conv["quantity"] == "trunk_mass" and conv["envs"] <= 2
+    assert len(conv["estimate_mean"]) == 20 and conv["truth_mean"][-1] > conv["truth_mean"][0]
+    assert results["fr_change_0.1"]["explicit"]["convergence"]["quantity"] == "fr_range_width"
+    assert "convergence" not in results["fr_change_0.1"]["no_adaptation"]
+    assert paths[-1].name == "abrupt.png"
+
+
+def test_gaits_smoke_through_the_recipe(tmp_path):
+    cmd = [
+        sys.executable,
+        "recipes/evaluate.py",
+        "experiment=gaits",
+        "size=smoke",
+        f"out_dir={tmp_path}",
+    ]
+    subprocess.run(cmd, cwd=ROOT, check=True, capture_output=True, text=True)
+    results = json.loads((tmp_path / "results.json").read_text())["results"]
+    contact = results["fr_locked"]["explicit"]["foot_contact_trial0"]
+    assert len(contact) == 20 and all(len(c) == 4 for c in contact)
+    assert (tmp_path / "gaits.png").is_file()
+
+
+@pytest.mark.parametrize(
+    "change, words",
+    [
+        ({"kind": "sweep"}, ["experiment.kind='sweep'", "hardware"]),
+        ({"models": ["oracle", "blind"]}, ["experiment.models='blind'", "no_adaptation"]),
+        ({"trials": 0}, ["experiment.trials=0", ">= 1"]),
+        ({"num_steps": 1}, ["experiment.num_steps=1"]),
+        ({"conditions": []}, ["experiment.conditions=[]"]),
+        ({"trails": 3}, ["unknown keys ['trails']"]),
+        ({"change_at_s": -1}, ["experiment.change_at_s=-1"]),
+    ],
+)
+def test_bad_experiment_configs_name_the_key_and_the_value(change, words):
+    with pytest.raises(ValueError) as e:
+        experiment_config({**spec("hardware"), **change})
+    for w in words:
+        assert w in str(e.value)
+
+
+def test_bad_sweeps_and_sizes_are_refused():
+    with pytest.raises(ValueError, match=r"experiment.sweeps.fr_leg='0.1'"):
+        experiment_config({**spec("sweeps"), "sweeps": {"fr_leg": "0.1"}})
+    with pytest.raises(ValueError, match=r"experiment.sweeps='mass'"):
+        experiment_config({**spec("sweeps"), "sweeps": {"mass": [1.0]}})
+    with pytest.raises(ValueError, match=r"experiment.size='tiny'"):
+        experiment_config(spec("sweeps"), "tiny")
