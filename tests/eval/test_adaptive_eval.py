@@ -136,7 +136,12 @@ def test_evaluate_with_an_adapter_end_to_end(tmp_path):
     assert set(rows) == {"true", "nominal", "adaptive"}
     adaptive = rows["adaptive"]
     assert adaptive["trials"] == 2 and adaptive["episode_s"] == rows["true"]["episode_s"]
-    assert adaptive["estimate_rmse"] > 0 and adaptive["trunk_mass_abs_error_kg"] >= 0
+    # the pooled RMSE is the root of the mean of the four columns' squares, and a mean
+    # |error| lies between the |mean error| and the RMSE (an untrained adapter errs: > 0)
+    per_column = [adaptive[f"estimate_rmse_{c}"] ** 2 for c in ADAPTABLE_COLUMNS]
+    assert adaptive["estimate_rmse"] == pytest.approx((sum(per_column) / len(per_column)) ** 0.5)
+    mass = [adaptive[f"trunk_mass_{k}"] for k in ("bias_kg", "abs_error_kg", "rmse_kg")]
+    assert 0 < abs(mass[0]) <= mass[1] * (1 + 1e-6) and mass[1] <= mass[2] * (1 + 1e-6)
     assert set(ADAPTABLE_COLUMNS) == {
         k.removeprefix("estimate_rmse_") for k in adaptive if k.startswith("estimate_rmse_")
     }
