@@ -64,6 +64,27 @@ def hardware_normalised(results: Mapping[str, Mapping[str, Any]]) -> dict[str, d
     return out
 
 
+def hardware_markdown(results: Mapping[str, Mapping[str, Any]]) -> str:
+    """The paper's hardware table layout: normalised values, raw ones in brackets."""
+    norm = hardware_normalised(results)
+    lines = [
+        "| Condition | Method | Success (norm.) | TTF (norm.) | Distance (norm.) "
+        "| Deviation (norm.) |",
+        "|---|---|---|---|---|---|",
+    ]
+    for cond, by_model in norm.items():
+        for m, n in by_model.items():
+            r = results[cond][m]
+            cells = [
+                f"{n['survival']:.3f} ({r['survival']:.2f})",
+                f"{n['time_alive_s']:.3f} ({r['time_alive_s']:.1f} s)",
+                f"{n['distance_m']:.3f} ({r['distance_m']:.2f} m)",
+                f"{n['heading']:.3f} ({math.degrees(r['heading_deviation_rad']):.1f} deg)",
+            ]
+            lines.append(f"| {cond} | {LABELS[m]} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
 def flat_rows(results: Mapping[str, Mapping[str, Any]]) -> list[dict[str, Any]]:
     """One CSV row per (condition, model)."""
     srel = srel_table(results)
@@ -104,6 +125,7 @@ def write_tables(out_dir: Path, results: Mapping, cfg: ExperimentConfig, protoco
     }
     if cfg.kind == "hardware":
         tables["normalised"] = hardware_normalised(results)
+        (out_dir / "hardware.md").write_text(hardware_markdown(results))
     (out_dir / "results.json").write_text(json.dumps(tables, indent=1, allow_nan=True) + "\n")
     rows = flat_rows(results)
     keys = list(dict.fromkeys(k for r in rows for k in r))
@@ -233,4 +255,11 @@ def write_outputs(
     return [out / "results.json", out / "table.csv", *PLOTS[cfg.kind](out, results, cfg)]
 
 
-__all__ = ["flat_rows", "hardware_normalised", "srel_table", "write_outputs", "write_tables"]
+__all__ = [
+    "flat_rows",
+    "hardware_markdown",
+    "hardware_normalised",
+    "srel_table",
+    "write_outputs",
+    "write_tables",
+]
