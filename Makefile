@@ -25,7 +25,7 @@ install: $(STAMP)
 train: $(STAMP)
 	$(BIN)/python recipes/ppo_urma.py preset=nominal $(ARGS)
 
-test: $(STAMP)
+test: $(STAMP) gl-deps
 	$(BIN)/ruff check embodyrl recipes tests benchmarks tools experiments
 	$(BIN)/ruff format --check embodyrl recipes tests benchmarks tools experiments
 	$(BIN)/python -m pytest tests
@@ -40,10 +40,13 @@ GL_LIBS := libEGL.so.1 libEGL_mesa.so.0
 GL_DEBS := libegl1 libegl-mesa0 libgl1-mesa-dri
 gl-deps:
 	@missing=$$(for l in $(GL_LIBS); do ldconfig -p | grep -q "$$l" || echo "$$l"; done); \
-	if [ -n "$$missing" ]; then \
+	if [ -n "$$missing" ] && [ "$$(id -u)" = 0 ]; then \
 		echo "installing $(GL_DEBS) (missing: $$missing)"; \
 		apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq \
 			--no-install-recommends $(GL_DEBS); \
+	elif [ -n "$$missing" ]; then \
+		echo "note: $$missing missing and not root: rendering tests will skip" \
+			"(sudo apt-get install $(GL_DEBS))"; \
 	fi
 
 # Mutation score per module (docs/testing.md); slow: not part of `make test`.
