@@ -11,7 +11,11 @@ name: base_policy
 run_dir: runs/pipelines/base_policy
 stages:
   - name: nominal              # walk on the nominal Go2 (light randomisation)
-    overrides: [preset=nominal, max_minutes=null, total_frames=9_461_760]
+    # preset=nominal now carries make_train's task settings (sensor noise, axis-only commands,
+    # the joint-speed penalty, the criteria stop); this stage ran without them: undo them here.
+    overrides: [preset=nominal, max_minutes=null, total_frames=9_461_760, stop_at_criteria=false,
+                eval.every=25, eval.criteria=null, env.sensor_noise.enabled=false,
+                env.commands.axis_only_prob=0.0, env.rewards.scales.hardware_joint_speed=0.0]
   - name: embodiment_curriculum  # full randomisation, every term on the curriculum (stage 1)
     overrides: [preset=embodiment, max_minutes=null, total_frames=4_890_624,
                 randomization.terms.joint_limit_scale.curriculum=true,
