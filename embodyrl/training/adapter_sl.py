@@ -28,7 +28,7 @@ import torch
 from torchrl.checkpoint import GlobalRNGState
 from tqdm import tqdm
 
-from embodyrl.checkpoint import load_checkpoint, save_checkpoint
+from embodyrl.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
 from embodyrl.config_utils import dataclass_from_dict
 from embodyrl.data import dataset_paths, open_dataset
 from embodyrl.data.dataset import BODY_TARGET
@@ -175,8 +175,39 @@ def run_recipe(cfg: dict, output_dir: str | Path, overrides: list[str]) -> int:
             say(f"resume with: python recipes/adapter_sl.py resume={run_dir}")
     for key, value in sorted(result.items()):
         say(f"{key}: {value}")
+    context = rmse_context(result.get("val/rmse_all_norm"))
+    if context:
+        say(context)
     flush_streams()
     return 0 if result.get("signal") is None else exit_code(result["signal"])
+
+
+def shipped_rmse(name: str = "adapter_explicit") -> float | None:
+    """The shipped adapter's best ``val/rmse_all_norm`` (on its own dataset), if it is here."""
+    from embodyrl import zoo
+
+    try:
+        state = load_checkpoint(zoo.model_path(name))
+    except (FileNotFoundError, KeyError, ValueError, CheckpointError):
+        return None
+    value = (state.get("best_metrics") or {}).get("val/rmse_all_norm")
+    return None if value is None else float(value)
+
+
+def rmse_context(rmse: float | None) -> str | None:
+    """What a normalised validation RMSE means: 1.0 is the mean predictor, beside the shipped
+    adapter's figure."""
+    if rmse is None:
+        return None
+    verdict = "better than" if rmse < 1.0 else "no better than"
+    line = (
+        f"val/rmse_all_norm {rmse:.3f}: 1.0 is the mean predictor (always the dataset's mean), "
+        f"so this is {verdict} it"
+    )
+    shipped = shipped_rmse()
+    if shipped is not None:
+        line += f"; the shipped adapter_explicit reached {shipped:.3f} on its own validation split"
+    return line
 
 
 def train_adapter(cfg: dict, run_dir: str | Path) -> dict:
@@ -285,7 +316,9 @@ def _train(cfg: dict, run_dir: Path) -> dict:
                     progress["step"] += 1
                     step, best = progress["step"], progress["best"]
                     bar.update(1)
-                    bar.set_postfix(loss=f"{loss.item():.4f}", best=f"{best:.4f}", refresh=False)
+                    bar.set_postfix(
+                        loss=f"{loss.item():.4f}", best_rmse=f"{best:.3f} (mean=1.0)", refresh=False
+                    )
                     out_of_time = deadline is not None and time.time() > deadline
                     if not (step % t.eval_every and step < t.max_steps and not out_of_time):
                         rmse = validate(net, val, adapter_cfg.window, t.val_windows)

@@ -157,3 +157,16 @@ def test_unknown_train_key_is_refused_before_any_work(tiny_dataset, tmp_path):
     with pytest.raises(ValueError, match=r"unknown config keys \['max_step'\] in train"):
         train_adapter(cfg(tiny_dataset, "+train.max_step=5"), tmp_path)
     assert not (tmp_path / "metrics.csv").exists()
+
+
+def test_validation_rmse_is_read_against_the_mean_predictor_and_the_shipped_adapter():
+    from embodyrl.training.adapter_sl import rmse_context, shipped_rmse
+
+    shipped = shipped_rmse()
+    assert shipped is not None and 0.0 < shipped < 1.0  # the shipped explicit adapter beats it
+    better = rmse_context(0.62)
+    assert better.startswith("val/rmse_all_norm 0.620: 1.0 is the mean predictor")
+    assert "better than it" in better and "no better" not in better
+    assert f"the shipped adapter_explicit reached {shipped:.3f}" in better
+    assert "no better than it" in rmse_context(1.013)
+    assert rmse_context(None) is None
