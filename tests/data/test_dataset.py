@@ -147,7 +147,7 @@ def test_a_dataset_without_the_gains_refuses_to_serve_them(tmp_path):
         td.set("joint_params", td.get("joint_params")[..., :4].clone())
         shutil.rmtree(tmp_path / split)
         td.memmap(tmp_path / split)
-    train = EmbodimentDataset(tmp_path, "train")
+    train = EmbodimentDataset(tmp_path, "train", verify=False)  # rewritten after collection
     assert train.stored_columns == tuple(ADAPTABLE_COLUMNS)
     with pytest.raises(ValueError, match=r"not \['kp'\]: collect it again"):
         train.select_columns(["nominal", "kp"])

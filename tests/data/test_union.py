@@ -21,7 +21,8 @@ MARK = 1000.0  # added to every feature of the copy: tells its windows apart
 
 @pytest.fixture(scope="module")
 def marked_copy(tiny_dataset, tmp_path_factory):
-    """The tiny dataset copied, its features shifted by MARK (targets unchanged)."""
+    """The tiny dataset copied, its features shifted by MARK (targets unchanged): edited
+    after collection, so its recorded sha256 no longer matches and it opens with verify=False."""
     copy = tmp_path_factory.mktemp("union") / "copy"
     shutil.copytree(tiny_dataset, copy)
     for split in ("train", "val"):
@@ -31,7 +32,7 @@ def marked_copy(tiny_dataset, tmp_path_factory):
 
 
 def test_a_union_samples_both_parts_and_no_window_crosses_them(tiny_dataset, marked_copy):
-    union = open_dataset([tiny_dataset, marked_copy], "train")
+    union = open_dataset([tiny_dataset, marked_copy], "train", verify=False)  # edited copy
     one = EmbodimentDataset(tiny_dataset, "train")
     assert isinstance(union, DatasetUnion) and len(union) == 2 * len(one)
     assert union.card["counts"]["train"]["steps"] == 2 * one.card["counts"]["train"]["steps"]
@@ -46,7 +47,7 @@ def test_a_union_samples_both_parts_and_no_window_crosses_them(tiny_dataset, mar
 
 
 def test_validation_iterates_every_part(tiny_dataset, marked_copy):
-    union = open_dataset([tiny_dataset, marked_copy], "val")
+    union = open_dataset([tiny_dataset, marked_copy], "val", verify=False)  # edited copy
     ends = sum(b.batch_size[0] for b in union.iterate(7, 5))
     assert ends == len(union) == 2 * len(EmbodimentDataset(tiny_dataset, "val"))
     limited = list(union.iterate(1000, 5, limit=10))
@@ -74,7 +75,8 @@ def test_a_part_from_another_base_policy_is_refused_naming_both(tiny_dataset, tm
 def test_an_adapter_trains_on_a_union_and_its_card_names_every_part(
     tiny_dataset, marked_copy, tmp_path
 ):
-    result = train_adapter(cfg(f"[{tiny_dataset},{marked_copy}]"), tmp_path / "run")
+    union_cfg = {**cfg(f"[{tiny_dataset},{marked_copy}]"), "verify": False}  # edited copy
+    result = train_adapter(union_cfg, tmp_path / "run")
     assert result["stopped"] == "max_steps"
     _, state = load_adapter(tmp_path / "run" / "best.pt")
     assert state["dataset"]["path"] == [str(tiny_dataset), str(marked_copy)]
