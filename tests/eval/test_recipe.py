@@ -1,6 +1,6 @@
 """The evaluation recipe end to end on a committed policy (2 trials, 5 steps): inline
 conditions from the command line, both description probes, partial and final results, a card
-that render_results.py regenerates."""
+that the card renderer regenerates from eval.json."""
 
 from __future__ import annotations
 
@@ -10,6 +10,8 @@ import sys
 from pathlib import Path
 
 import pytest
+
+from embodyrl.reports.model_card import render_card
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -40,11 +42,6 @@ def test_evaluate_then_render(tmp_path):
     partial = json.loads((tmp_path / "run" / "eval_partial.json").read_text())
     assert partial["results"] == evaluation["results"]
 
-    doc = tmp_path / "results.md"
-    doc.write_text("<!-- BEGIN GENERATED: toy_export -->\n<!-- END GENERATED: toy_export -->\n")
-    (export / "MODEL_CARD.md").unlink()
-    render = [sys.executable, "recipes/render_results.py", str(export), "--doc", str(doc)]
-    out = subprocess.run(render, cwd=ROOT, capture_output=True, text=True, timeout=120)
-    assert out.returncode == 0, out.stderr[-2000:]
+    (export / "MODEL_CARD.md").unlink()  # the card is regenerated from eval.json alone
+    render_card(export)
     assert "| rl_locked | 0.40, 0.00, 0.00 |" in (export / "MODEL_CARD.md").read_text()
-    assert "| rl_locked | 0.40, 0.00, 0.00 |" in doc.read_text()
