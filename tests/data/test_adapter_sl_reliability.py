@@ -24,7 +24,7 @@ from embodyrl.training import adapter_sl
 from embodyrl.training.adapter_sl import BEST, LATEST, train_adapter
 from tests.data.conftest import ROOT
 from tests.data.test_adapter_sl_training import _one_thread  # noqa: F401 (autouse: one thread)
-from tests.training.test_signals import default_signals
+from tests.training.test_signals import default_signals, signal_after_dead_pipe
 
 RECIPE = ROOT / "recipes" / "adapter_sl.py"
 
@@ -228,15 +228,7 @@ def test_a_signal_saves_the_adapter_run_after_its_stdout_died(tiny_dataset, tmp_
             assert proc.poll() is None and time.time() < deadline, proc.returncode
             time.sleep(0.02)
 
-    try:
-        wait_for_rows(1)
-        proc.stdout.close()  # the reader died
-        wait_for_rows(3)  # training goes on, its progress bar writing into the dead pipe
-        proc.send_signal(signum)
-        proc.wait(timeout=120)
-    finally:
-        proc.kill()
-        proc.wait()
+    signal_after_dead_pipe(proc, wait_for_rows, signum)
     assert proc.returncode == 128 + signum
     saved = load_checkpoint(run_dir / LATEST)
     assert saved["step"] >= 5 * len(rows(run_dir)) >= 15 and saved["stopped"] is None

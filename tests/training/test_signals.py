@@ -43,6 +43,20 @@ def wait_for_rows(proc: subprocess.Popen, run_dir: Path, n: int, timeout: float 
         time.sleep(0.05)
 
 
+def signal_after_dead_pipe(proc: subprocess.Popen, wait_for_rows, signum: int) -> None:
+    """Let ``proc`` log a row, close its stdout (the reader died), let it train on into the
+    dead pipe, then send ``signum`` and wait for it to exit."""
+    try:
+        wait_for_rows(1)
+        proc.stdout.close()  # the reader is gone (tee killed by Ctrl-C, a closed SSH session)
+        wait_for_rows(3)  # it trains on, writing into the dead pipe
+        proc.send_signal(signum)
+        proc.wait(timeout=120)
+    finally:
+        proc.kill()
+        proc.wait()
+
+
 def default_signals() -> None:
     """In the child: the signals' default actions (a test run in the background inherits
     SIGINT ignored, and an ignored signal stays ignored by design)."""
@@ -67,15 +81,7 @@ def start(run_dir: Path, stdout) -> subprocess.Popen:
 def test_a_signal_saves_even_after_the_output_pipe_died(tmp_path, signum):
     run_dir = tmp_path / "run"
     proc = start(run_dir, subprocess.PIPE)
-    try:
-        wait_for_rows(proc, run_dir, 1)
-        proc.stdout.close()  # the reader is gone (tee killed by Ctrl-C, a closed SSH session)
-        wait_for_rows(proc, run_dir, 3)  # it trains on, writing into the dead pipe
-        proc.send_signal(signum)
-        proc.wait(timeout=120)
-    finally:
-        proc.kill()
-        proc.wait()
+    signal_after_dead_pipe(proc, lambda n: wait_for_rows(proc, run_dir, n), signum)
     assert proc.returncode == 128 + signum
     rows = logged_steps(run_dir)
     saved = load_checkpoint(run_dir / "checkpoints" / "latest.pt")["counters"]["iteration"]
