@@ -113,9 +113,21 @@ def test_identifiability_rows_and_refusals(checkpoint):
     assert data["rows"]["payload_7kg"]["probed"] == "whole body"
     assert data["rows"]["fl_locked"]["trials_changed"] == 1.0  # a locked leg moves every trial
     assert set(data["rows"]["fl_locked"]["cells"]) == {"q, qdot / T=1", "q, qdot / T=3"}
+    # 4 trials, 3/4 train: one held-out trial per side, each judged on its windows (10 steps
+    # after the skip, stride 2: 5 windows at T=1, 4 at T=3). The interval of two values a, b is
+    # (a+b)/2 +- 1.96 |a-b|/2, so each trial's accuracy is recovered and must be k / windows.
     for row in data["rows"].values():
-        for cell in row["cells"].values():
-            assert 0.0 <= cell["accuracy"] <= 1.0 and cell["held_out_trials"] == 2
+        for name, cell in row["cells"].items():
+            assert cell["held_out_trials"] == 2
+            n_windows = 5 if name.endswith("T=1") else 4
+            mean, half = cell["accuracy"], (cell["ci_high"] - cell["ci_low"]) / 2
+            assert cell["ci_low"] + half == pytest.approx(mean)
+            for per_trial in (mean - half / 1.96, mean + half / 1.96):
+                hits = per_trial * n_windows
+                assert hits == pytest.approx(round(hits), abs=1e-3)
+                assert -1e-6 <= per_trial <= 1 + 1e-6
+    # A locked leg's joints hardly move: over three steps every held-out window is told apart.
+    assert data["rows"]["fl_locked"]["cells"]["q, qdot / T=3"]["accuracy"] == pytest.approx(1.0)
     text = "\n".join(identifiability_lines(data))
     assert "| fl_locked | FL |" in text and "q, qdot / T=3" in text
     with pytest.raises(ValueError, match="feature_sets"):

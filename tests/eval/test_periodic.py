@@ -51,7 +51,11 @@ def test_metrics_when_due_and_nothing_otherwise():
     assert evaluator(policy(), 3) == ({}, {})
     metrics, videos = evaluator(policy(), 4)
     assert videos == {}
-    assert metrics["eval/trials"] == 2.0 and 0.0 <= metrics["eval/survival"] <= 1.0
+    # 4 steps (0.08 s) from standing: neither body can fall or reach 15 rad/s, so both survive,
+    # and the Wilson 95 % interval of 2/2 reaches down to n / (n + z^2) = 2 / (2 + 1.96^2).
+    assert metrics["eval/trials"] == 2.0 and metrics["eval/survival"] == 1.0
+    assert metrics["eval/overspeed"] == 0.0
+    assert metrics["eval/survival_ci_low"] == pytest.approx(2 / (2 + 1.96**2), abs=1e-4)
     assert "eval/payload_5kg/distance_m" in metrics and "eval/payload_5kg/overspeed" in metrics
     assert all(isinstance(v, float) for v in metrics.values())
     again, _ = evaluator(policy(), 6)

@@ -13,6 +13,7 @@ from hydra import compose, initialize_config_dir
 
 from embodyrl.checkpoint import load_checkpoint
 from embodyrl.eval.periodic import PeriodicEvaluator
+from embodyrl.modules.loading import load_policy
 from embodyrl.training import ppo as ppo_mod
 from embodyrl.training.ppo import LOSS_KEYS, PPOTrainer
 from tests.training.trainer_evaluators import RecordingEvaluator
@@ -79,7 +80,14 @@ def test_smoke_run_writes_checkpoints_csv_and_offline_wandb(tmp_path):
     latest = load_checkpoint(ckpts / "latest.pt")  # weights_only: the safe loader
     assert latest["counters"]["iteration"] == SMOKE_ITERATIONS
     assert latest["counters"]["resumes"] == 0
-    assert_tensors_equal(latest["actor"], trainer.actor.state_dict())
+    # latest.pt rebuilds a fresh actor from its own config (load_policy), which holds the
+    # weights of the iteration-3 checkpoint file and not those of iteration 2 (training moved them).
+    fresh, _ = load_policy(ckpts / "latest.pt")
+    assert fresh is not trainer.actor
+    assert_tensors_equal(fresh.state_dict(), load_checkpoint(ckpts / "ckpt_000003.pt")["actor"])
+    older = load_checkpoint(ckpts / "ckpt_000002.pt")["actor"]
+    assert any(not torch.equal(older[k], v) for k, v in fresh.state_dict().items())
+    assert_tensors_equal(fresh.state_dict(), trainer.actor.state_dict())
 
     header, rows = read_csv(tmp_path)
     assert steps_of(rows) == [1, 2, 3]
