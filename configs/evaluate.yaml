@@ -8,6 +8,7 @@ defaults:
   - _self_
 size: full        # full | smoke (the experiment file's smoke: overrides)
 out_dir: null     # default: runs/evaluate/<experiment>_<size>
+wandb_mode: offline   # offline | online | disabled: the table and plots as one W&B run
 
 hydra:
   run:

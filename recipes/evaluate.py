@@ -24,6 +24,7 @@ from embodyrl.config_utils import to_plain
 from embodyrl.eval.paper.config import experiment_config
 from embodyrl.eval.paper.outputs import write_outputs
 from embodyrl.eval.paper.run import experiment_conditions, make_setup, run_experiment
+from embodyrl.eval.paper.wandb_log import check_mode, log_experiment
 from embodyrl.provenance import git_commit
 
 
@@ -32,14 +33,19 @@ def main(cfg: DictConfig) -> None:
     name = HydraConfig.get().runtime.choices["experiment"]
     exp = experiment_config(to_plain(cfg.experiment), cfg.size)
     experiment_conditions(exp)  # names and changes checked before any model is loaded
+    check_mode(cfg.wandb_mode)
     out_dir = Path(cfg.out_dir or f"runs/evaluate/{name}_{cfg.size}")
     setup = make_setup(exp)
     protocol = {"experiment": name, "size": cfg.size, "config": to_plain(cfg.experiment)}
     protocol["sources"] = setup.sources
     results = run_experiment(setup, out_dir, protocol)
     protocol["command"], protocol["commit"] = shlex.join(["python", *sys.argv]), git_commit()
-    for path in write_outputs(out_dir, results, exp, protocol):
+    written = write_outputs(out_dir, results, exp, protocol)
+    for path in written:
         print(f"wrote {path}")
+    run_dir = log_experiment(out_dir, name, protocol, written, cfg.wandb_mode)
+    if run_dir is not None:
+        print(f"W&B ({cfg.wandb_mode}): {run_dir}")
 
 
 if __name__ == "__main__":

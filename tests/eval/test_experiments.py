@@ -87,6 +87,21 @@ def test_gaits_smoke_through_the_recipe(tmp_path):
     contact = results["fr_locked"]["explicit"]["foot_contact_trial0"]
     assert len(contact) == 20 and all(len(c) == 4 for c in contact)
     assert (tmp_path / "gaits.png").is_file()
+    # the same table and plot as one offline W&B run beside them
+    (run,) = (tmp_path / "wandb").glob("offline-run-*")
+    (table,) = run.glob("files/media/table/gaits/*.table.json")
+    logged = json.loads(table.read_text())
+    header = next(csv.reader((tmp_path / "table.csv").read_text().splitlines()))
+    assert logged["columns"] == header and len(logged["data"]) == 2  # fr_locked x 2 models
+    assert list(run.glob("files/media/images/gaits/gaits_*.png"))
+
+
+def test_a_bad_wandb_mode_is_refused_before_any_work(tmp_path):
+    cmd = [sys.executable, "recipes/evaluate.py", "experiment=gaits", "size=smoke",
+           f"out_dir={tmp_path}", "wandb_mode=cloud"]  # fmt: skip
+    done = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
+    assert done.returncode != 0 and "wandb_mode='cloud'" in done.stderr
+    assert not (tmp_path / "partial.json").exists()
 
 
 @pytest.mark.parametrize(
