@@ -139,6 +139,8 @@ def run_pair(setup: Setup, cond: Condition, model: str) -> dict[str, Any]:
     dt = base_go2(env).dt
     env.close()
     out = summarize(per_trial, dt)
+    # per-trial returns, in trial order: models compared pairwise on the same trials
+    out["trial_returns"] = per_trial["return"].tolist()
     if index is not None:
         out.update(summarize_split(per_trial, index, dt))
     kept = per_trial.get("kept", None)
