@@ -15,6 +15,7 @@ from typing import Any
 from embodyrl.reports.adaptation import adaptation_lines
 from embodyrl.reports.adapter_sweep import sweep_lines
 from embodyrl.reports.identifiability import identifiability_lines
+from embodyrl.reports.paper_experiments import paper_experiment_lines
 from embodyrl.reports.tables import (
     comparison_table,
     criteria_lines,
@@ -103,6 +104,7 @@ def results_page(root: str | Path) -> list[str]:
             "explicit adapter estimates, the canonical PD gains elsewhere). The paper's target "
             "is the share of the gap closed, >= 0.8.",
         )
+    lines += paper_experiment_lines(paper)
     for stem, title in (("encoders", "Encoders on the same data and budget (the paper's "
                                      "Table I)"), ("windows", "History length T")):  # fmt: skip
         if (paper / f"{stem}.json").is_file():

@@ -1,0 +1,193 @@
+"""The paper's experiments on docs/results.md, beside the paper's numbers.
+
+Reads ``artifacts/paper_eval/<experiment>/results.json`` (written by ``recipes/evaluate.py
+experiment=<experiment>``, then copied there) and ``artifacts/paper_eval/paper.json`` (the
+paper's own numbers, each with the place in the paper it comes from). Every line is computed
+from those files; an experiment whose folder is missing is said to be missing.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+from embodyrl.eval.paired import BELOW, paired_against
+from embodyrl.eval.paper.config import LABELS
+from embodyrl.reports.tables import markdown_table
+
+EXPERIMENTS = ("hardware", "abrupt", "sweeps", "gaits")
+#: The paper's convergence claim and the targets this project set from it (median, p90).
+SETTLE_TARGETS_S = (0.4, 1.0)
+
+
+def _num(v: Any, fmt: str = ".2f") -> str:
+    if v is None:
+        return "-"
+    return "never" if isinstance(v, float) and math.isinf(v) else format(v, fmt)
+
+
+def _measured(row: Mapping[str, Any] | None) -> bool:
+    return bool(row) and "return" in row
+
+
+def _ret(r: Mapping[str, Any]) -> str:
+    return f"{r['return']:.1f} [{r['return_ci_low']:.1f}, {r['return_ci_high']:.1f}]"
+
+
+def _protocol(tables: Mapping[str, Any]) -> str:
+    p = tables.get("protocol", {})
+    cfg = p.get("config", {})
+    trials = cfg.get("trials", "?")
+    return (
+        f"`{p.get('command', 'python recipes/evaluate.py experiment=' + p.get('experiment', '?'))}`"
+        f" at commit `{str(p.get('commit', '?'))[:12]}`, {trials} trials per (condition, model), "
+        f"seed {cfg.get('seed', 2027)}; every model on the same trials."
+    )
+
+
+def hardware_lines(tables: Mapping[str, Any], paper: Mapping[str, Any]) -> list[str]:
+    """Ours (normalised, raw in brackets) beside the paper's normalised values."""
+    results, norm = tables["results"], tables.get("normalised", {})
+    ref = paper.get("hardware", {})
+    rows = []
+    for cond, by_model in norm.items():
+        for m, n in by_model.items():
+            r, p = results[cond][m], ref.get("rows", {}).get(cond, {}).get(m)
+            ours = [
+                f"{n['survival']:.3f} ({r['survival']:.2f} [{r['survival_ci_low']:.2f}, "
+                f"{r['survival_ci_high']:.2f}])",
+                f"{n['time_alive_s']:.3f} ({r['time_alive_s']:.1f} s)",
+                f"{n['distance_m']:.3f} ({r['distance_m']:.2f} m)",
+                f"{n['heading']:.3f} ({math.degrees(r['heading_deviation_rad']):.1f} deg)",
+            ]
+            theirs = " / ".join(f"{v:.3f}" for v in p) if p else "-"
+            rows.append([cond, LABELS[m], *ours, theirs])
+    head = ["condition", "method", "success [95% CI]", "TTF", "distance", "deviation",
+            "paper (success / TTF / distance / deviation)"]  # fmt: skip
+    note = (
+        f"Simulation, {results and next(iter(next(iter(results.values())).values())).get('trials')}"
+        f" trials per row, normalised as the paper does (over the best row of each column; "
+        f"heading as its cosine). The paper: {ref.get('source', 'Table q3_static')}, "
+        f"{ref.get('trials', 10)} real trials per row; its 1.0 is {ref.get('scale', '-')}."
+    )
+    return [note, "", *markdown_table(head, rows)]
+
+
+def abrupt_lines(tables: Mapping[str, Any], paper: Mapping[str, Any]) -> list[str]:
+    """After the change: survival, return, and the estimate's settling time (adapters)."""
+    rows = []
+    for cond, by_model in tables["results"].items():
+        for m, r in by_model.items():
+            if not _measured(r) or "after_change" not in r:
+                continue
+            after, conv = r["after_change"], r.get("convergence") or {}
+            settle = (
+                f"{_num(conv.get('median_s'))} / {_num(conv.get('p90_s'))} "
+                f"({conv.get('never_settled')} of {conv.get('envs')} never)"
+                if conv
+                else "-"
+            )
+            rows.append([cond, LABELS[m], _num(r["alive_at_change"]), _num(after["survival"]),
+                         _ret(after), conv.get("quantity", "-"), settle])  # fmt: skip
+    head = ["condition", "model", "alive at change", "survival after", "return after [95% CI]",
+            "estimate of", "settles in s: median / p90"]  # fmt: skip
+    med, p90 = SETTLE_TARGETS_S
+    note = (
+        "Settled: the estimate enters and stays within 20 % of the change until the episode "
+        "ends; an env that never does counts as infinite. "
+        f"The paper: {paper.get('abrupt', {}).get('claim', 'converges within 0.4 s')}. "
+        f"Targets here: median <= {med} s and p90 <= {p90} s."
+    )
+    return [note, "", *markdown_table(head, rows), "", *_verdicts(tables)]
+
+
+def _verdicts(tables: Mapping[str, Any]) -> list[str]:
+    med, p90 = SETTLE_TARGETS_S
+    lines = []
+    for cond, by_model in tables["results"].items():
+        for m, r in by_model.items():
+            conv = (r or {}).get("convergence")
+            if conv and conv.get("envs"):
+                ok = (conv["median_s"] or math.inf) <= med and (conv["p90_s"] or math.inf) <= p90
+                lines.append(f"- {cond}, {LABELS[m]}: settling target {'met' if ok else 'missed'}")
+    return lines
+
+
+def sweeps_lines(tables: Mapping[str, Any]) -> list[str]:
+    """S_rel per point per model (with the gap status), its means, and paired verdicts."""
+    results, srel = tables["results"], tables.get("s_rel", {})
+    models = sorted({m for by in srel.values() for m in by})
+    head = ["point", "No Adaptation", "Oracle", *(f"S_rel {LABELS[m]}" for m in models)]
+    rows = []
+    for cond, by_model in results.items():
+        na, oracle = by_model.get("no_adaptation"), by_model.get("oracle")
+        if not (_measured(na) and _measured(oracle)):
+            continue
+        cells = []
+        for m in models:
+            point = srel.get(cond, {}).get(m)
+            cells.append(
+                "-" if point is None else
+                f"{point['s_rel']:.2f}" if point["s_rel"] is not None else point["status"]
+            )  # fmt: skip
+        rows.append([cond, _ret(na), _ret(oracle), *cells])
+    means = []
+    for axis, by_model in tables.get("s_rel_means", {}).items():
+        for m, s in by_model.items():
+            if s["capped"] is not None:
+                means.append(f"- {axis}, {LABELS[m]}: mean S_rel {s['capped']:.2f} capped at 1, "
+                             f"{s['uncapped']:.2f} uncapped, over {s['points_with_gap']} of "
+                             f"{s['points']} points with a gap")  # fmt: skip
+            else:
+                means.append(f"- {axis}, {LABELS[m]}: no point with a gap ({s['points']} points)")
+    return [*markdown_table(head, rows), "", *means, "", *paired_lines(results)]
+
+
+def paired_lines(results: Mapping[str, Any]) -> list[str]:
+    """Where each model is below No Adaptation, paired on the same trials, corrected."""
+    lines = []
+    for m in ("explicit", "latent", "implicit"):
+        points = paired_against(results, m)
+        if points:
+            below = [c for c, p in points.items() if p["verdict"] == BELOW]
+            lines.append(
+                f"- {LABELS[m]} below No Adaptation (paired, 95 % over all {len(points)} points): "
+                + (", ".join(below) if below else "at no point")
+            )
+    return lines
+
+
+def paper_experiment_lines(folder: str | Path) -> list[str]:
+    """The sections of docs/results.md for the paper's experiments (``##`` headings)."""
+    folder = Path(folder)
+    paper_path = folder / "paper.json"
+    paper = json.loads(paper_path.read_text()) if paper_path.is_file() else {}
+    render = {"hardware": lambda t: hardware_lines(t, paper),
+              "abrupt": lambda t: abrupt_lines(t, paper), "sweeps": sweeps_lines,
+              "gaits": lambda t: []}  # fmt: skip
+    titles = {
+        "hardware": "The paper's hardware table, replayed in simulation",
+        "abrupt": "Abrupt changes at t = 5 s: identification and recovery",
+        "sweeps": "Sweeps of the joint-limit scale and the trunk mass (S_rel)",
+        "gaits": "Foot-contact timelines",
+    }
+    lines: list[str] = []
+    for name in EXPERIMENTS:
+        path = folder / name / "results.json"
+        lines += [f"## {titles[name]}", ""]
+        if not path.is_file():
+            lines += [f"Not yet run at full size (`python recipes/evaluate.py experiment={name}`)."]
+            lines.append("")
+            continue
+        tables = json.loads(path.read_text())
+        lines += [_protocol(tables), "", *render[name](tables)]
+        for png in sorted((folder / name).glob("*.png")):
+            lines += ["", f"![{name}](../artifacts/paper_eval/{name}/{png.name})"]
+        lines.append("")
+    return lines
+
+
+__all__ = ["EXPERIMENTS", "SETTLE_TARGETS_S", "paper_experiment_lines"]

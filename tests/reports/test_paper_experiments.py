@@ -1,0 +1,80 @@
+"""The paper-experiment sections of docs/results.md, from scripted result files."""
+
+from __future__ import annotations
+
+import json
+import math
+
+from embodyrl.reports.paper_experiments import paper_experiment_lines
+
+
+def row(ret: float, trials: list[float] | None = None, **extra) -> dict:
+    base = {"return": ret, "return_ci_low": ret - 1.0, "return_ci_high": ret + 1.0,
+            "survival": 1.0, "survival_ci_low": 0.9, "survival_ci_high": 1.0, "trials": 4,
+            "time_alive_s": 20.0, "distance_m": 10.0, "heading_deviation_rad": 0.1}  # fmt: skip
+    if trials is not None:
+        base["trial_returns"] = trials
+    return {**base, **extra}
+
+
+def write(folder, name: str, tables: dict) -> None:
+    (folder / name).mkdir(parents=True)
+    (folder / name / "results.json").write_text(json.dumps(tables))
+
+
+def test_missing_experiments_are_said_to_be_missing(tmp_path):
+    text = "\n".join(paper_experiment_lines(tmp_path))
+    for name in ("hardware", "abrupt", "sweeps", "gaits"):
+        assert f"Not yet run at full size (`python recipes/evaluate.py experiment={name}`)" in text
+
+
+def test_hardware_rows_sit_beside_the_papers_numbers(tmp_path):
+    paper = {"payload_5kg": {"explicit": [0.625, 0.769, 0.75, 0.993]}}
+    (tmp_path / "paper.json").write_text(json.dumps({"hardware": {"rows": paper}}))
+    results = {"payload_5kg": {"explicit": row(5.0), "no_adaptation": row(4.0)}}
+    cells = {"survival": 1.0, "time_alive_s": 1.0, "distance_m": 0.5, "heading": math.cos(0.1)}
+    norm = {"payload_5kg": {m: cells for m in results["payload_5kg"]}}
+    write(tmp_path, "hardware", {"results": results, "normalised": norm, "protocol": {}})
+    text = "\n".join(paper_experiment_lines(tmp_path))
+    assert "| payload_5kg | Explicit | 1.000 (1.00 [0.90, 1.00]) |" in text
+    assert "| 0.500 (10.00 m) |" in text and "0.625 / 0.769 / 0.750 / 0.993 |" in text
+    assert "| payload_5kg | No Adaptation |" in text
+
+
+def test_abrupt_settling_against_the_targets(tmp_path):
+    conv = {"quantity": "trunk_mass", "median_s": 0.3, "p90_s": 0.8, "never_settled": 0, "envs": 4}
+    slow = {**conv, "median_s": 0.3, "p90_s": math.inf, "never_settled": 1}
+    after = {"survival": 0.75, **{k: v for k, v in row(7.0).items() if k.startswith("return")}}
+    results = {
+        "payload": {
+            "explicit": row(9.0, alive_at_change=1.0, after_change=after, convergence=conv)
+        },
+        "fr": {"explicit": row(9.0, alive_at_change=1.0, after_change=after, convergence=slow)},
+    }
+    write(tmp_path, "abrupt", {"results": results, "protocol": {}})
+    text = "\n".join(paper_experiment_lines(tmp_path))
+    cells = "| 1.00 | 0.75 | 7.0 [6.0, 8.0] | trunk_mass | 0.30 / 0.80 (0 of 4 never) |"
+    assert f"| payload | Explicit {cells}" in text
+    assert "0.30 / never (1 of 4 never)" in text
+    assert "- payload, Explicit: settling target met" in text
+    assert "- fr, Explicit: settling target missed" in text
+
+
+def test_sweeps_give_s_rel_or_the_gap_status_and_paired_verdicts(tmp_path):
+    base = [10.0, 20.0, 30.0, 40.0]
+    results = {
+        "fr_leg_0.1": {"no_adaptation": row(25.0, base), "oracle": row(35.0, base),
+                       "latent": row(24.0, [b - 1.0 for b in base])},
+        "fr_leg_1": {"no_adaptation": row(25.0, base), "oracle": row(25.5, base),
+                     "latent": row(25.0, base)},
+    }  # fmt: skip
+    srel = {"fr_leg_0.1": {"latent": {"status": "gap", "s_rel": -0.1}},
+            "fr_leg_1": {"latent": {"status": "no gap", "s_rel": None}}}  # fmt: skip
+    means = {"fr_leg": {"latent": {"capped": -0.1, "uncapped": -0.1, "points_with_gap": 1,
+                                   "points": 2}}}  # fmt: skip
+    write(tmp_path, "sweeps", {"results": results, "s_rel": srel, "s_rel_means": means})
+    text = "\n".join(paper_experiment_lines(tmp_path))
+    assert "| fr_leg_0.1 | 25.0 [24.0, 26.0] | 35.0 [34.0, 36.0] | -0.10 |" in text
+    assert "| fr_leg_1 | 25.0 [24.0, 26.0] | 25.5 [24.5, 26.5] | no gap |" in text
+    assert "mean S_rel -0.10 capped at 1, -0.10 uncapped, over 1 of 2 points with a gap" in text
+    assert "Latent below No Adaptation (paired, 95 % over all 2 points): fr_leg_0.1" in text
