@@ -48,6 +48,7 @@ train:
   val_windows: 8192         # validation windows, evenly spaced over the split (null: all)
   patience: 10              # stop after this many validations without a new best
   stats_windows: 16384      # training windows the target normalisers are computed from
+  device: cpu               # where the adapter and its batches live: cpu | cuda | cuda:K
 
 logging:
   project: embodyrl

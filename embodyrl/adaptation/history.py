@@ -42,8 +42,9 @@ class StepFeatures(Transform):
             joint_state, next_tensordict.get(BODY_STATE), self.action_scale, self.joint_pos_scale
         )
         next_tensordict.set(_FRAME, frame.unsqueeze(-2))
-        valid = torch.ones(*next_tensordict.batch_size, 1, dtype=torch.bool)
-        next_tensordict.set(_VALID, valid.to(joint_state.device))
+        shape = (*next_tensordict.batch_size, 1)
+        valid = torch.ones(shape, dtype=torch.bool, device=joint_state.device)
+        next_tensordict.set(_VALID, valid)
         return next_tensordict
 
     def _reset(

@@ -25,6 +25,7 @@ from embodyrl import keys
 from embodyrl.embodiment.curriculum import Curriculum
 from embodyrl.embodiment.sampler import TermSampler
 from embodyrl.embodiment.schedule import PHYSICAL_TERMS, ChangeSchedule, EmbodimentChange
+from embodyrl.embodiment.sync_free import SyncFreeRandomization
 from embodyrl.embodiment.terms import (
     STATE_TERMS,
     TERM_FIELDS,
@@ -62,7 +63,7 @@ def _as_curriculum(value: Curriculum | Mapping | bool | None) -> Curriculum | No
     return value
 
 
-class EmbodimentRandomization(Transform):
+class EmbodimentRandomization(SyncFreeRandomization, Transform):
     """Samples each env's embodiment at its resets (and mid-episode when asked).
 
     Args:
@@ -122,6 +123,7 @@ class EmbodimentRandomization(Transform):
         self.__dict__["_checked"] = None  # batch size the per-env settings were checked for
         self.__dict__["_stale"] = False  # physics lags the buffers (after load_state_dict)
         self.__dict__["_episodes"] = [0, 0]  # ended episodes, successes since metrics()
+        self.__dict__["_episode_counts"] = torch.zeros(2, dtype=torch.long)  # ... sync-free
 
     # ------------------------------------------------------------------ binding
     def _base_env(self):
@@ -146,7 +148,7 @@ class EmbodimentRandomization(Transform):
         if self._checked == n:
             if self._stale:
                 self.__dict__["_stale"] = False
-                self._write(env, torch.arange(n))
+                self._write(env, env.env_ids())
             return
         if self.curriculum_level.shape[0] == 0:
             self._allocate(n)
@@ -155,6 +157,7 @@ class EmbodimentRandomization(Transform):
                 f"EmbodimentRandomization holds state for {self.curriculum_level.shape[0]} envs, "
                 f"but the env has {n}"
             )
+        self._to_device(env.device)
         for name, rows in self.sampler.fixed_rows().items():
             if rows != n:
                 raise ValueError(f"term {name!r}: fixed value has {rows} rows for {n} envs")
@@ -162,6 +165,14 @@ class EmbodimentRandomization(Transform):
             change.check(n)
         self.__dict__["_checked"] = n
         self._bind(env)
+
+    def _to_device(self, device: torch.device) -> None:
+        """Keep the state, the sampler's values and the generator on the env's ``device``."""
+        for name in (*STATE_TERMS, LEVEL, *self._stats):
+            setattr(self, name, getattr(self, name).to(device))
+        self.sampler.to(device)
+        if self._rng.device != torch.device(device):
+            self._rng = torch.Generator(device=device).manual_seed(self.seed)
 
     def _allocate(self, n: int) -> None:
         for name in STATE_TERMS:
@@ -224,7 +235,11 @@ class EmbodimentRandomization(Transform):
             return tensordict
         n = int(env.batch_size[0])
         mask = None if tensordict is None else tensordict.get(keys.RESET, None)
-        ids = torch.arange(n) if mask is None else mask.reshape(n, -1).any(-1).nonzero()[:, 0]
+        if getattr(env, "sync_free", False):
+            every = torch.ones(n, dtype=torch.bool, device=env.device)
+            self._begin_episodes_where(env, every if mask is None else mask.reshape(n, -1).any(-1))
+            return tensordict
+        ids = env.env_ids() if mask is None else mask.reshape(n, -1).any(-1).nonzero()[:, 0]
         if len(ids):
             self._begin_episodes(env, ids)
         return tensordict
@@ -266,9 +281,12 @@ class EmbodimentRandomization(Transform):
         if env is None:
             return tensordict
         n = int(env.batch_size[0])
-        changed = torch.zeros(n, dtype=torch.bool)
-        if self.mid_episode_prob > 0.0:
-            redraw = torch.rand(n, generator=self._rng) < self.mid_episode_prob
+        sync_free = getattr(env, "sync_free", False)
+        changed = torch.zeros(n, dtype=torch.bool, device=env.device)
+        if sync_free:
+            self._step_updates_where(env, n)
+        elif self.mid_episode_prob > 0.0:
+            redraw = torch.rand(n, generator=self._rng, device=env.device) < self.mid_episode_prob
             ids = redraw.nonzero()[:, 0]
             if len(ids):
                 level = self.curriculum_level[ids]
@@ -288,19 +306,22 @@ class EmbodimentRandomization(Transform):
                 else:
                     getattr(self, name)[ids] = value
                     changed[ids] = True
-        self._write(env, changed.nonzero()[:, 0])
-        self._random_pushes(env, n)
+        if len(self.schedule) or not sync_free:  # scheduled changes: selected on the host
+            self._write(env, changed.nonzero()[:, 0])
+        if not sync_free:
+            self._random_pushes(env, n)
         return tensordict
 
     def _random_pushes(self, env, n: int) -> None:
         term = self.terms["push"]
         if not term.enabled:
             return
-        kick = torch.rand(n, generator=self._rng) < float(env.dt) / term.interval_s
+        draw = torch.rand(n, generator=self._rng, device=env.device)
+        kick = draw < float(env.dt) / term.interval_s
         ids = kick.nonzero()[:, 0]
         if len(ids):
             v = self.sampler.sample("push", ids, self.curriculum_level[ids], self._rng)
-            env.push(ids, torch.cat([v, torch.zeros(len(ids), 1)], -1))
+            env.push(ids, torch.cat([v, torch.zeros_like(v[:, :1])], -1))
 
     def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
         env = self._require_env()
@@ -376,6 +397,9 @@ class EmbodimentRandomization(Transform):
                 }
             )
         ended, won = self._episodes
+        counts = self._episode_counts.tolist()  # the sync-free path's (one read per call)
+        ended, won = ended + counts[0], won + counts[1]
+        self.__dict__["_episode_counts"] = torch.zeros_like(self._episode_counts)
         if ended:
             out["curriculum/success_rate"] = won / ended
             out["curriculum/episodes"] = float(ended)

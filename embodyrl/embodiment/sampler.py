@@ -33,13 +33,20 @@ class TermSampler:
             for k, t in self.terms.items()
             if isinstance(t, JointLimitTerm)
         }
+        self._locks = {k for k, p in self.lock.items() if bool(p.any())}  # no read per draw
+
+    def to(self, device: str | torch.device) -> TermSampler:
+        """Keep the fixed values and lock probabilities on ``device`` (where draws are made)."""
+        self.fixed = {k: v.to(device) for k, v in self.fixed.items()}
+        self.lock = {k: v.to(device) for k, v in self.lock.items()}
+        return self
 
     def fixed_rows(self) -> dict[str, int]:
         """Rows of each per-env fixed value (terms with one shared value are left out)."""
         return {k: v.shape[0] for k, v in self.fixed.items() if v.shape[0] > 1}
 
-    def nominal(self, name: str, k: int) -> torch.Tensor:
-        return torch.full((k, TERM_WIDTH[name]), self.terms[name].nominal)
+    def nominal(self, name: str, k: int, device: str | torch.device = "cpu") -> torch.Tensor:
+        return torch.full((k, TERM_WIDTH[name]), self.terms[name].nominal, device=device)
 
     def bounds(self, name: str, level: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """(low, high) [k, 1] of term ``name`` at ``level`` [k, 1]."""
@@ -53,17 +60,18 @@ class TermSampler:
         """Values [k, width] of term ``name`` for envs ``ids`` at levels ``level`` [k, 1]."""
         term, k, width = self.terms[name], len(ids), TERM_WIDTH[name]
         if not term.enabled:
-            return self.nominal(name, k)
+            return self.nominal(name, k, level.device)
         if name in self.fixed:
             fixed = self.fixed[name]
             return fixed.expand(k, width).clone() if fixed.shape[0] == 1 else fixed[ids].clone()
         low, high = self.bounds(name, level)
-        value = low + (high - low) * torch.rand(k, width, generator=generator)
+        on = {"generator": generator, "device": generator.device}
+        value = low + (high - low) * torch.rand(k, width, **on)
         if isinstance(term, JointLimitTerm):
-            constrained = torch.rand(k, width, generator=generator) < term.prob
+            constrained = torch.rand(k, width, **on) < term.prob
             lock = self.lock[name]
-            if lock.any():  # drawn only when asked: older streams stay as they were
-                locked = torch.rand(k, width, generator=generator) < lock
+            if name in self._locks:  # drawn only when asked: older streams stay as they were
+                locked = torch.rand(k, width, **on) < lock
                 value = torch.where(locked, torch.zeros_like(value), value)
             value = torch.where(constrained, value, torch.full_like(value, term.nominal))
         return value

@@ -74,13 +74,15 @@ class EmbodimentChange:
     def due(self, step_count: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """(env ids due now, their row in per-env values), given the env's ``step_count`` [N]
         before the step is taken."""
-        ids = torch.arange(len(step_count)) if self.env_ids is None else self.env_ids
+        on = step_count.device
+        every = torch.arange(len(step_count), device=on)
+        ids = every if self.env_ids is None else self.env_ids.to(on)
         rows = (step_count.reshape(-1)[ids] == self.step - 1).nonzero()[:, 0]
         return ids[rows], rows
 
     def value(self, name: str, rows: torch.Tensor) -> torch.Tensor:
         """Values [k, width] of term ``name`` for the due rows."""
-        v = self.values[name]
+        v = self.values[name].to(rows.device)
         return v.expand(len(rows), v.shape[-1]).clone() if v.shape[0] == 1 else v[rows].clone()
 
 

@@ -137,25 +137,36 @@ def fields_from_terms(values: Mapping[str, torch.Tensor]) -> dict[str, torch.Ten
     """Embodiment fields [k, ...] implied by state-term values [k, width]; terms not given
     take their default nominal. The one mapping from terms to physics (transform and checks).
     """
-    k = next(iter(values.values())).shape[0]
+    first = next(iter(values.values()))
+    k, go2_nominal = first.shape[0], _nominal_on(first.device)
 
     def get(name: str) -> torch.Tensor:
         if name in values:
             return values[name]
-        return torch.full((k, TERM_WIDTH[name]), _DEFAULTS[name][0].nominal)
+        return torch.full((k, TERM_WIDTH[name]), _DEFAULTS[name][0].nominal, device=first.device)
 
-    nominal = GO2_NOMINAL["nominal"] + get("nominal_offset")
+    nominal = go2_nominal["nominal"] + get("nominal_offset")
     scale = get("joint_limit_scale").repeat_interleave(JOINTS_PER_LEG, dim=-1)
     return {
         "trunk_mass": go2.TRUNK_MASS + get("trunk_mass_offset")[:, 0],
-        "joint_range": scaled_joint_range(GO2_NOMINAL["joint_range"], nominal, scale),
+        "joint_range": scaled_joint_range(go2_nominal["joint_range"], nominal, scale),
         "nominal": nominal,
-        "torque_limit": GO2_NOMINAL["torque_limit"] * get("motor_strength"),
+        "torque_limit": go2_nominal["torque_limit"] * get("motor_strength"),
         "kp": go2.KP * get("kp_scale"),
         "kd": go2.KD * get("kd_scale"),
         "friction": get("friction")[:, 0],
-        "gravity": GO2_NOMINAL["gravity"] + get("gravity_offset"),
+        "gravity": go2_nominal["gravity"] + get("gravity_offset"),
     }
+
+
+_NOMINAL_ON: dict[torch.device, dict[str, torch.Tensor]] = {}
+
+
+def _nominal_on(device: torch.device) -> dict[str, torch.Tensor]:
+    """``GO2_NOMINAL`` on ``device`` (copied there once, not at every step)."""
+    if device not in _NOMINAL_ON:
+        _NOMINAL_ON[device] = {k: v.to(device) for k, v in GO2_NOMINAL.items()}
+    return _NOMINAL_ON[device]
 
 
 #: Bounds of the terms that move no embodiment field (or need a tighter bound than it).

@@ -40,11 +40,13 @@ class Embodiment:
     gravity: torch.Tensor
 
     @classmethod
-    def go2(cls, num_envs: int, friction: float = 1.0) -> Embodiment:
-        """The nominal Unitree Go2 repeated for ``num_envs`` envs."""
+    def go2(
+        cls, num_envs: int, friction: float = 1.0, device: str | torch.device = "cpu"
+    ) -> Embodiment:
+        """The nominal Unitree Go2 repeated for ``num_envs`` envs, on ``device``."""
         n = num_envs
-        one = {k: v.expand(n, *v.shape).clone() for k, v in GO2_NOMINAL.items()}
-        one["friction"] = torch.full((n,), float(friction))
+        one = {k: v.to(device).expand(n, *v.shape).clone() for k, v in GO2_NOMINAL.items()}
+        one["friction"] = torch.full((n,), float(friction), device=device)
         return cls(**one, batch_size=[n])
 
 
@@ -92,7 +94,7 @@ def check_field(name: str, value: torch.Tensor) -> None:
     (message: the field, the bad value, the allowed range)."""
     if name not in GO2_NOMINAL:
         raise ValueError(f"unknown embodiment field {name!r}; known: {list(FIELDS)}")
-    value = torch.as_tensor(value, dtype=torch.float32)
+    value = torch.as_tensor(value, dtype=torch.float32).cpu()  # checked against CPU bounds
     where = f"embodiment field {name!r}"
     if name in ("joint_range", "nominal"):
         mech = GO2_NOMINAL["joint_range"]

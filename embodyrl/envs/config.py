@@ -193,6 +193,10 @@ class Go2EnvConfig:
     # runs on warp_device: "cpu", "cuda" or "cuda:K").
     backend: str = "mujoco_cpu"
     warp_device: str = "cpu"
+    # True: every step is made of device ops only, with no host read (for CUDA; the
+    # "sync-free" step, docs/gpu.md); False: the step branches on a few host reads (the CPU
+    # path); "auto": True when the env's tensors live on a GPU.
+    sync_free: bool | str = "auto"
     commands: CommandConfig = field(default_factory=CommandConfig)
     rewards: RewardConfig = field(default_factory=RewardConfig)
     obs_scales: ObservationScales = field(default_factory=ObservationScales)
@@ -215,6 +219,8 @@ class Go2EnvConfig:
         check_bool("privileged_heading", self.privileged_heading)
         if self.backend not in BACKENDS:
             raise ValueError(f"backend={self.backend!r} is unknown; allowed: {sorted(BACKENDS)}")
+        if self.sync_free != "auto":
+            check_bool("sync_free (true, false or 'auto')", self.sync_free)
         if not isinstance(self.warp_device, str) or not _WARP_DEVICE.fullmatch(self.warp_device):
             raise ValueError(
                 f"warp_device={self.warp_device!r} is not a Warp device; allowed: 'cpu', "

@@ -35,22 +35,22 @@ from embodyrl.envs.rewards import (
     compute_rewards,
     unweighted_terms,
 )
+from embodyrl.envs.sync_free import SyncFreeMixin, env_device, resolve_sync_free
 from embodyrl.robots.go2 import build_model
 from embodyrl.robots.go2 import constants as go2
 from embodyrl.sim import SimBackend
 from embodyrl.sim.factory import make_backend
 
-_GRAVITY_DIR = torch.tensor([0.0, 0.0, -1.0])
-
 EnvIds = torch.Tensor | Iterable[int] | int | None
 
 
-def _sensor_columns(model: mujoco.MjModel, names: Iterable[str]) -> torch.Tensor:
-    """First sensordata column of each named sensor."""
-    return torch.tensor([int(model.sensor(n).adr[0]) for n in names], dtype=torch.long)
+def _sensor_columns(model: mujoco.MjModel, names: Iterable[str], device) -> torch.Tensor:
+    """First sensordata column of each named sensor (on ``device``)."""
+    cols = [int(model.sensor(n).adr[0]) for n in names]
+    return torch.tensor(cols, dtype=torch.long, device=device)
 
 
-class Go2Env(EnvStateMixin, EnvBase):
+class Go2Env(EnvStateMixin, SyncFreeMixin, EnvBase):
     """N Unitree Go2 robots tracking velocity commands at 50 Hz.
 
     Args:
@@ -61,6 +61,9 @@ class Go2Env(EnvStateMixin, EnvBase):
             (:func:`embodyrl.sim.factory.make_backend`) over
             :func:`embodyrl.robots.go2.build_model`.
         nthread: worker threads of the default backend (default: all cores).
+        device: where the env's tensors (state, outputs, specs) live; default: the
+            simulator's (``cfg.warp_device`` for ``backend=warp``, else the CPU), so that
+            nothing is copied between them (:func:`~embodyrl.envs.sync_free.env_device`).
 
     Every method taking ``env_ids`` accepts int indices (list, ndarray, tensor), a bool mask
     of length N, or None for all envs (:func:`embodyrl.envs.checks.env_ids`).
@@ -79,14 +82,18 @@ class Go2Env(EnvStateMixin, EnvBase):
         *,
         backend: SimBackend | None = None,
         nthread: int | None = None,
-        device: str | torch.device = "cpu",
+        device: str | torch.device | None = None,
     ) -> None:
         num_envs = check_count("num_envs", num_envs)
-        super().__init__(device=device, batch_size=torch.Size([num_envs]))
-        self.cfg = cfg = cfg or Go2EnvConfig()
+        cfg = cfg or Go2EnvConfig()
         cfg.check()  # again: fields may have been edited since construction
         check_reward_config(cfg.rewards)
+        device = env_device(cfg, backend, device)
+        super().__init__(device=device, batch_size=torch.Size([num_envs]))
+        self.cfg = cfg
         self.num_envs = num_envs
+        #: True: every step is device ops only (masked updates, no host read; docs/gpu.md).
+        self.sync_free = resolve_sync_free(cfg.sync_free, self.device)
         model = build_model()
         self.sim = backend or make_backend(
             cfg.backend,
@@ -98,35 +105,50 @@ class Go2Env(EnvStateMixin, EnvBase):
             torch_device=self.device,
         )
         self.dt = float(model.opt.timestep) * cfg.n_substeps
-        self.commands = CommandSampler(cfg.commands)
-        self._structure = joint_structure(model)
-        self._torque_cols = _sensor_columns(model, (f"{j}_torque" for j in go2.JOINT_NAMES))
-        self._foot_cols = _sensor_columns(model, (f"{leg}_foot_contact" for leg in go2.LEG_NAMES))
+        dev = self.device
+        self.commands = CommandSampler(cfg.commands, device=dev)
+        self._structure = joint_structure(model).to(dev)
+        self._torque_cols = _sensor_columns(model, (f"{j}_torque" for j in go2.JOINT_NAMES), dev)
+        feet = (f"{leg}_foot_contact" for leg in go2.LEG_NAMES)
+        self._foot_cols = _sensor_columns(model, feet, dev)
         self._collision_cols = _sensor_columns(
             model,
             ["trunk_contact"]
             + [f"{leg}_{part}_contact" for leg in go2.LEG_NAMES for part in ("hip", "thigh")],
+            dev,
         )
 
         n, j, f = num_envs, go2.NUM_JOINTS, len(go2.LEG_NAMES)
         self.num_joints = j
-        self.body = Embodiment.go2(n, friction=cfg.floor_friction)
-        self.command = torch.zeros(n, 3)
-        self.blowup_count = 0
-        self._init_rpy = torch.zeros(n, 3)  # orientation at the next reset (roll, pitch, yaw)
-        self._penalty_scale = torch.ones(n)  # curriculum factor on the negative reward terms
-        self._prev_action = torch.zeros(n, j)
-        self._step_count = torch.zeros(n, dtype=torch.long)
-        self._air_time = torch.zeros(n, f)
-        self._heading_target = torch.zeros(n)  # the heading the current command integrates to
-        self._foot_contact = torch.zeros(n, f, dtype=torch.bool)
+        self.body = Embodiment.go2(n, friction=cfg.floor_friction, device=dev)
+        self._all_ids = torch.arange(n, device=dev)
+        self._gravity_dir = torch.tensor([0.0, 0.0, -1.0], device=dev).expand(n, 3)
+        self.command = torch.zeros(n, 3, device=dev)
+        self._blowups = torch.zeros((), dtype=torch.long, device=dev)  # see blowup_count
+        self._init_rpy = torch.zeros(n, 3, device=dev)  # orientation at the next reset (rpy)
+        self._penalty_scale = torch.ones(n, device=dev)  # curriculum factor on the penalties
+        self._prev_action = torch.zeros(n, j, device=dev)
+        self._step_count = torch.zeros(n, dtype=torch.long, device=dev)
+        self._air_time = torch.zeros(n, f, device=dev)
+        self._heading_target = torch.zeros(n, device=dev)  # the heading the command integrates to
+        self._foot_contact = torch.zeros(n, f, dtype=torch.bool, device=dev)
         self._description: tuple[torch.Tensor, torch.Tensor] | None = None
-        self._command_scale = torch.tensor(cfg.obs_scales.command, dtype=torch.float32)
-        self._rng = torch.Generator()
-        self._noise = SensorNoise(cfg.sensor_noise, j)
+        self._command_scale = torch.tensor(cfg.obs_scales.command, dtype=torch.float32, device=dev)
+        self._rng = torch.Generator(device=dev)
+        self._noise = SensorNoise(cfg.sensor_noise, j, device=dev)
         self._make_specs()
         self.set_seed(seed if seed is not None else int(torch.randint(0, 2**31 - 1, ()).item()))
-        self._write_embodiment(torch.arange(n), FIELDS)
+        self._write_embodiment(self._all_ids, FIELDS)
+
+    @property
+    def blowup_count(self) -> int:
+        """Envs reset after a physics blow-up since construction (counted on the device:
+        reading it is a host read)."""
+        return int(self._blowups)
+
+    @blowup_count.setter
+    def blowup_count(self, value: int) -> None:
+        self._blowups.fill_(int(value))
 
     # ------------------------------------------------------------------ specs
     def _make_specs(self) -> None:
@@ -145,8 +167,11 @@ class Go2Env(EnvStateMixin, EnvBase):
 
     # -------------------------------------------------------------- public API
     def env_ids(self, ids: EnvIds = None) -> torch.Tensor:
-        """``ids`` as a long tensor of env indices (see the class docstring)."""
-        return env_ids(ids, self.num_envs)
+        """``ids`` as a long tensor of env indices on the env's device (see the class
+        docstring); ``None``: every env (a shared tensor: do not write to it)."""
+        if ids is None:
+            return self._all_ids
+        return env_ids(ids, self.num_envs).to(self.device)
 
     def set_embodiment(self, env_ids: EnvIds = None, **values: Any) -> None:
         """Change embodiment fields of ``env_ids`` in physics and in the observed description,
@@ -161,7 +186,8 @@ class Go2Env(EnvStateMixin, EnvBase):
         new: dict[str, torch.Tensor] = {}
         for name, value in values.items():
             target = getattr(self.body, name)[ids]
-            new[name] = torch.as_tensor(value, dtype=torch.float32).expand_as(target).clone()
+            value = torch.as_tensor(value, dtype=torch.float32, device=self.device)
+            new[name] = value.expand_as(target).clone()
             check_field(name, new[name])
         for name, value in new.items():
             getattr(self.body, name)[ids] = value
@@ -189,7 +215,8 @@ class Go2Env(EnvStateMixin, EnvBase):
         """Kick the trunk of ``env_ids`` by a world-frame velocity ``delta_v`` [k, 3] (m/s),
         each component within +-``MAX_PUSH``."""
         ids = self.env_ids(env_ids)
-        dv = torch.as_tensor(delta_v, dtype=torch.float32).expand(len(ids), 3)
+        dv = torch.as_tensor(delta_v, dtype=torch.float32, device=self.device)
+        dv = dv.expand(len(ids), 3)
         check_tensor_range("push delta_v (m/s)", dv, -MAX_PUSH, MAX_PUSH)
         self.sim.push(ids, dv)
 
@@ -197,7 +224,8 @@ class Go2Env(EnvStateMixin, EnvBase):
         """Trunk orientation (roll, pitch, yaw) [k, 3] (rad) of ``env_ids`` at their next reset;
         roll and pitch within +-``MAX_START_TILT``."""
         ids = self.env_ids(env_ids)
-        rpy = torch.as_tensor(roll_pitch_yaw, dtype=torch.float32).expand(len(ids), 3)
+        rpy = torch.as_tensor(roll_pitch_yaw, dtype=torch.float32, device=self.device)
+        rpy = rpy.expand(len(ids), 3)
         check_tensor_range("start roll/pitch (rad)", rpy[:, :2], -MAX_START_TILT, MAX_START_TILT)
         check_tensor_range("start yaw (rad)", rpy[:, 2], -2 * torch.pi, 2 * torch.pi)
         self._init_rpy[ids] = rpy
@@ -209,7 +237,7 @@ class Go2Env(EnvStateMixin, EnvBase):
     def set_penalty_scale(self, env_ids: EnvIds, scale: Any) -> None:
         """Factor in [0, 1] [k] on the negative reward terms of ``env_ids`` (a curriculum's)."""
         ids = self.env_ids(env_ids)
-        s = torch.as_tensor(scale, dtype=torch.float32).expand(len(ids))
+        s = torch.as_tensor(scale, dtype=torch.float32, device=self.device).expand(len(ids))
         check_tensor_range("penalty scale", s, 0.0, 1.0)
         self._penalty_scale[ids] = s
 
@@ -235,7 +263,7 @@ class Go2Env(EnvStateMixin, EnvBase):
         """(the env's ``MjModel`` with its embodiment, its qpos as float64 ndarray), for a
         renderer to draw env ``env_id`` as it is now."""
         i = int(self.env_ids(env_id)[0])
-        return self.sim.env_model(i), self.sim.qpos[i].double().numpy()
+        return self.sim.env_model(i), self.sim.qpos[i].double().cpu().numpy()
 
     def unweighted_reward_terms(
         self, terms: TensorDictBase | dict[str, torch.Tensor], penalty_scale=None
@@ -244,15 +272,20 @@ class Go2Env(EnvStateMixin, EnvBase):
         return unweighted_terms(terms, self.cfg.rewards, self.dt, penalty_scale)
 
     # ------------------------------------------------------------------ reset
+    def _start_state(self, ids: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """(qpos, qvel) the envs ``ids`` start an episode in."""
+        k = len(ids)
+        qpos = torch.zeros(k, self.sim.nq, device=self.device)
+        qpos[:, 2] = go2.STANDING_HEIGHT + self.cfg.init_height_clearance
+        qpos[:, 3:7] = from_roll_pitch_yaw(self._init_rpy[ids])
+        qpos[:, 7:] = self.body.nominal[ids]
+        return qpos, torch.zeros(k, self.sim.nv, device=self.device)
+
     def _reset_envs(self, ids: torch.Tensor) -> None:
         k = len(ids)
         if k == 0:
             return
-        qpos = torch.zeros(k, self.sim.nq)
-        qpos[:, 2] = go2.STANDING_HEIGHT + self.cfg.init_height_clearance
-        qpos[:, 3:7] = from_roll_pitch_yaw(self._init_rpy[ids])
-        qpos[:, 7:] = self.body.nominal[ids]
-        self.sim.set_state(ids, qpos, torch.zeros(k, self.sim.nv))
+        self.sim.set_state(ids, *self._start_state(ids))
         self.command[ids] = self.commands.sample(k, self._rng)
         self._heading_target[ids] = wrap_angle(self._init_rpy[ids, 2])
         self._prev_action[ids] = 0.0
@@ -262,10 +295,17 @@ class Go2Env(EnvStateMixin, EnvBase):
 
     def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
         mask = None if tensordict is None else tensordict.get(keys.RESET, None)
-        ids = torch.arange(self.num_envs) if mask is None else mask.reshape(-1).nonzero()[:, 0]
-        self._reset_envs(ids)
-        zeros = torch.zeros(self.num_envs, 1, dtype=torch.bool)
-        terms = {k: torch.zeros(self.num_envs, 1) for k in self.observation_spec[keys.REWARD_TERMS]}
+        if self.sync_free:
+            every = torch.ones(self.num_envs, dtype=torch.bool, device=self.device)
+            self._reset_where(every if mask is None else mask.reshape(-1))
+        else:
+            ids = self._all_ids if mask is None else mask.reshape(-1).nonzero()[:, 0]
+            self._reset_envs(ids)
+        zeros = torch.zeros(self.num_envs, 1, dtype=torch.bool, device=self.device)
+        terms = {
+            k: torch.zeros(self.num_envs, 1, device=self.device)
+            for k in self.observation_spec[keys.REWARD_TERMS]
+        }
         out = self._observe(self._kinematics(), zeros, terms)
         out.update(
             {keys.DONE: zeros, keys.TERMINATED: zeros.clone(), keys.TRUNCATED: zeros.clone()}
@@ -282,7 +322,7 @@ class Go2Env(EnvStateMixin, EnvBase):
             "qdot": qvel[:, 6:],
             "lin_vel": rotate_inverse(quat, qvel[:, :3]),
             "ang_vel": qvel[:, 3:6],  # MuJoCo reports the free joint's angular velocity locally
-            "projected_gravity": rotate_inverse(quat, _GRAVITY_DIR.expand(self.num_envs, 3)),
+            "projected_gravity": rotate_inverse(quat, self._gravity_dir),
         }
 
     def step(self, tensordict: TensorDictBase) -> TensorDictBase:
@@ -297,20 +337,27 @@ class Go2Env(EnvStateMixin, EnvBase):
         if tuple(action.shape) != expected:
             raise ValueError(f"action has shape {tuple(action.shape)}, expected {expected}")
 
-    def _check_action(self, action: torch.Tensor) -> None:
+    def _check_action(self, action: torch.Tensor) -> torch.Tensor | None:
+        """Raise on a bad action; sync-free, return the envs [N] whose action is not finite
+        instead (the step zeroes it and resets those envs as blown up: no host read)."""
         self._check_action_shape(action)
         if not action.dtype.is_floating_point:
             raise TypeError(f"action must be a real floating tensor, got dtype {action.dtype}")
         finite = torch.isfinite(action).all(-1)
+        if self.sync_free:
+            return ~finite
         if not bool(finite.all()):
             bad = (~finite).nonzero()[:, 0].tolist()
             raise ValueError(f"action contains NaN or inf in envs {bad[:10]}")
+        return None
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         action = tensordict.get(keys.ACTION)
-        self._check_action(action)
+        bad_action = self._check_action(action)
         clip = self.cfg.action_clip
         action = action.to(torch.float32).clamp(-clip, clip)
+        if bad_action is not None:
+            action = action.masked_fill(bad_action.unsqueeze(-1), 0.0)
         self.sim.step(self.body.nominal + self.cfg.action_scale * action)
 
         kin = self._kinematics()
@@ -349,12 +396,16 @@ class Go2Env(EnvStateMixin, EnvBase):
             terminated |= kin["qdot"].abs().amax(-1) > self.cfg.terminate_above_joint_speed
         truncated = self._step_count >= self.cfg.episode_length
         resample = self.commands.resample_mask(self.num_envs, self._rng)
-        if bool(resample.any()):
+        if self.sync_free:
+            self._resample_where(resample, yaw)
+        elif bool(resample.any()):
             self.command[resample] = self.commands.sample(int(resample.sum()), self._rng)
             self._heading_target[resample] = yaw[resample]  # a new command, a new heading
 
         blowup = self.sim.unstable()
-        if bool(blowup.any()):
+        if bad_action is not None:
+            blowup = blowup | bad_action
+        if self.sync_free or bool(blowup.any()):
             kin, reward, terms = self._recover(blowup, reward, terms)
             terminated, truncated = terminated & ~blowup, truncated | blowup
 
@@ -373,8 +424,11 @@ class Go2Env(EnvStateMixin, EnvBase):
 
     def _recover(self, blowup, reward, terms):
         """Reset blown-up envs and zero their reward so no NaN leaves the env."""
-        self.blowup_count += int(blowup.sum())
-        self._reset_envs(blowup.nonzero()[:, 0])
+        self._blowups += blowup.sum()
+        if self.sync_free:
+            self._reset_where(blowup)
+        else:
+            self._reset_envs(blowup.nonzero()[:, 0])
         reward = torch.where(blowup, torch.zeros_like(reward), reward)
         terms = {k: torch.where(blowup, torch.zeros_like(v), v) for k, v in terms.items()}
         return self._kinematics(), reward, terms
@@ -410,6 +464,7 @@ class Go2Env(EnvStateMixin, EnvBase):
                 keys.REWARD_TERMS: terms,
             },
             batch_size=self.batch_size,
+            device=self.device,
         )
 
 

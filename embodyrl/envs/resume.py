@@ -73,10 +73,10 @@ class EnvStateMixin:
                 )
         for name in FIELDS:
             getattr(self.body, name).copy_(state["body"][name])
-        self._write_embodiment(torch.arange(self.num_envs), FIELDS)
+        self._write_embodiment(self.env_ids(), FIELDS)
         self.sim.load_state_dict(state["sim"])
         for name, attr in _TENSORS.items():
             value = state[name] if name in state else _ADDED_LATER[name](self)
-            setattr(self, attr, torch.as_tensor(value).clone())
+            setattr(self, attr, torch.as_tensor(value).to(self.device, copy=True))
         self.blowup_count = int(state["blowup_count"])
         self._rng.set_state(torch.as_tensor(state["rng"], dtype=torch.uint8))

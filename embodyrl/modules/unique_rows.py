@@ -6,7 +6,8 @@ depend on the description alone. ``UniqueRows`` groups equal rows, so that work 
 distinct rows and is gathered back. The grouping is exact: rows are keyed by a hash of their
 bits, then checked element-wise; if two different rows ever share a key, every row is kept
 (slower, still correct). Under ``torch.vmap`` (whose batching cannot produce data-dependent
-shapes) every row is kept too.
+shapes) and inside :func:`every_row` (the sync-free collection on a GPU, where a data-dependent
+shape is a host read per step) every row is kept too.
 
 Gradients: outputs and parameter gradients equal the ungrouped computation. A gradient with
 respect to ``x`` itself arrives summed on one row of each group; that is exact for whatever
@@ -16,26 +17,40 @@ descriptions), which is how the networks here use it.
 
 from __future__ import annotations
 
+import contextlib
+
 import torch
 from torch._C._functorch import is_batchedtensor
 
-_PROJECTIONS: dict[int, torch.Tensor] = {}
+_PROJECTIONS: dict[tuple[int, torch.device], torch.Tensor] = {}
+_EVERY_ROW = [False]  # set inside every_row()
 
 
-def _projection(width: int) -> torch.Tensor:
-    """Fixed odd int64 multipliers per row width (own generator: the global RNG is untouched)."""
-    if width not in _PROJECTIONS:
+@contextlib.contextmanager
+def every_row():
+    """Within: ``UniqueRows`` keeps every row (the same results, no host read)."""
+    before, _EVERY_ROW[0] = _EVERY_ROW[0], True
+    try:
+        yield
+    finally:
+        _EVERY_ROW[0] = before
+
+
+def _projection(width: int, device: torch.device) -> torch.Tensor:
+    """Fixed odd int64 multipliers per row width (own generator: the global RNG is untouched),
+    kept on ``device`` (copied there once)."""
+    if (width, device) not in _PROJECTIONS:
         gen = torch.Generator().manual_seed(width)
         weights = torch.randint(-(2**62), 2**62, (width,), dtype=torch.int64, generator=gen)
-        _PROJECTIONS[width] = weights | 1
-    return _PROJECTIONS[width]
+        _PROJECTIONS[width, device] = (weights | 1).to(device)
+    return _PROJECTIONS[width, device]
 
 
 def _row_keys(flat: torch.Tensor) -> torch.Tensor:
     """One int64 key per row from the rows' float32 bit patterns. Integer sums wrap and are
     exact, so equal rows get equal keys whatever the summation order."""
     bits = flat.detach().reshape(flat.shape[0], -1).float().view(torch.int32).long()
-    return (bits * _projection(bits.shape[1]).to(bits.device)).sum(-1)
+    return (bits * _projection(bits.shape[1], bits.device)).sum(-1)
 
 
 class UniqueRows:
@@ -55,7 +70,7 @@ class UniqueRows:
         self.rows = flat
         if torch.compiler.is_exporting():  # torch.export: no data-dependent shapes either
             return
-        if flat.shape[0] < 2 or is_batchedtensor(x):  # vmap cannot batch a data-dependent shape
+        if flat.shape[0] < 2 or is_batchedtensor(x) or _EVERY_ROW[0]:  # no data-dependent shape
             return
         _, inverse = torch.unique(_row_keys(flat), return_inverse=True)
         num_unique = int(inverse.max()) + 1
@@ -86,4 +101,4 @@ def per_unique_row(fn, x: torch.Tensor, row_dims: int) -> torch.Tensor:
     return unique.expand(fn(unique.rows))
 
 
-__all__ = ["UniqueRows", "per_unique_row"]
+__all__ = ["UniqueRows", "every_row", "per_unique_row"]

@@ -28,6 +28,14 @@ class SimBackend(abc.ABC):
     def set_state(self, env_ids: torch.Tensor, qpos: torch.Tensor, qvel: torch.Tensor) -> None:
         """Overwrite the state of ``env_ids`` (time reset to zero) and recompute kinematics."""
 
+    def reset_where(self, mask: torch.Tensor, qpos: torch.Tensor, qvel: torch.Tensor) -> None:
+        """:meth:`set_state` for the envs where ``mask`` [N] is set, from ``qpos`` [N, nq] and
+        ``qvel`` [N, nv] given for every env. A device backend overrides it with masked
+        writes (no host read); this default picks the rows on the host."""
+        ids = mask.reshape(-1).nonzero()[:, 0]
+        if len(ids):
+            self.set_state(ids, qpos[ids], qvel[ids])
+
     @abc.abstractmethod
     def step(self, ctrl: torch.Tensor) -> None:
         """Advance every env by ``n_substeps`` physics steps holding ``ctrl`` [N, nu]."""

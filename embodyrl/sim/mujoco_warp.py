@@ -182,6 +182,17 @@ class MujocoWarpBackend(SimBackend):
         self._sensors[ids] = 0.0
         self._unstable[ids] = False
 
+    def reset_where(self, mask: torch.Tensor, qpos: torch.Tensor, qvel: torch.Tensor) -> None:
+        """:meth:`set_state` of the worlds in ``mask`` as masked writes (no host read)."""
+        m = mask.reshape(-1).to(self._sim_device)
+        rows = m.unsqueeze(-1)
+        self._qpos.copy_(torch.where(rows, self._put(qpos), self._qpos))
+        self._qvel.copy_(torch.where(rows, self._put(qvel), self._qvel))
+        self._time.masked_fill_(m, 0.0)
+        self._warmstart.masked_fill_(rows, 0.0)
+        self._sensors.masked_fill_(rows.unsqueeze(-1), 0.0)
+        self._unstable = self._unstable & ~m
+
     def step(self, ctrl: torch.Tensor) -> None:
         if self._stream is None:
             self._ctrl.copy_(ctrl.detach())

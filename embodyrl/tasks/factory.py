@@ -5,10 +5,11 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
-from torchrl.envs import Compose, RewardSum, TransformedEnv
+from torchrl.envs import Compose, RewardSum
 
 from embodyrl.config_utils import dataclass_from_dict, to_plain
 from embodyrl.envs import Go2Env, Go2EnvConfig
+from embodyrl.envs.transformed import Go2TransformedEnv
 from embodyrl.keys import EPISODE_REWARD, REWARD
 
 
@@ -19,7 +20,7 @@ def make_env(
     randomization: Mapping[str, Any] | None = None,
     *,
     nthread: int | None = None,
-) -> TransformedEnv:
+) -> Go2TransformedEnv:
     """``Go2Env`` + optional ``EmbodimentRandomization`` + an episode-return counter.
 
     ``env_cfg`` overrides fields of :class:`Go2EnvConfig`; ``randomization`` holds the
@@ -35,4 +36,4 @@ def make_env(
 
         transforms.append(EmbodimentRandomization(**randomization, seed=seed))
     transforms.append(RewardSum(in_keys=[REWARD], out_keys=[EPISODE_REWARD]))
-    return TransformedEnv(base, Compose(*transforms))
+    return Go2TransformedEnv(base, Compose(*transforms))

@@ -11,6 +11,7 @@ anything under ``artifacts/`` is refused.
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -53,8 +54,11 @@ class AdapterTrainConfig:
     val_windows: int | None = 8192  # evenly spaced over the validation split; None: all
     patience: int = 10  # validations without a new best before stopping
     stats_windows: int = 16384  # training windows the target normalisers come from
+    device: str = "cpu"  # where the adapter and its batches live: cpu, cuda or cuda:K
 
     def __post_init__(self) -> None:
+        if not isinstance(self.device, str) or not re.fullmatch(r"cpu|cuda(:\d+)?", self.device):
+            raise ValueError(f"train.device must be cpu, cuda or cuda:K, got {self.device!r}")
         for name in ("batch_size", "max_steps", "eval_every", "patience", "stats_windows"):
             value = getattr(self, name)
             if not _is_int(value) or value < 1:

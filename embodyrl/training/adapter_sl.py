@@ -21,6 +21,7 @@ The run config is the plain dict of ``configs/adapter_sl.yaml`` (``seed``, ``dat
 from __future__ import annotations
 
 import dataclasses
+import math
 import time
 from pathlib import Path
 
@@ -116,8 +117,9 @@ def validate(net: Adapter, val: Dataset, window: int, limit: int | None) -> dict
     """RMSE per target group over (``limit`` evenly spaced) validation windows."""
     net.eval()
     errors = GroupErrors(net)
+    device = net.joint_mean.device
     for batch in val.iterate(VAL_BATCH, window, limit):
-        errors.add(batch)
+        errors.add(batch.to(device))
     net.train()
     return errors.rmse()
 
@@ -241,7 +243,7 @@ def _train(cfg: dict, run_dir: Path) -> dict:
             split.select_columns(adapter_cfg.columns)
         elif adapter_cfg.latent_target == "adaptable":
             split.relabel_latents(adaptable_latent(cfg, train, adapter_cfg))
-    net = make_adapter(adapter_cfg).module
+    net = make_adapter(adapter_cfg).module.to(t.device)  # the batches go there too
     optimizer = torch.optim.AdamW(net.parameters(), lr=t.lr, weight_decay=t.weight_decay)
     progress = {
         "step": 0,
@@ -302,10 +304,12 @@ def _train(cfg: dict, run_dir: Path) -> dict:
         try:
             while progress["step"] < t.max_steps:
                 with interrupts.protected():  # a signal waits for the step (and its validation)
-                    loss = normalised_loss(net, train.sample(t.batch_size, adapter_cfg.window, gen))
-                    if not bool(torch.isfinite(loss)):
+                    batch = train.sample(t.batch_size, adapter_cfg.window, gen).to(t.device)
+                    loss = normalised_loss(net, batch)
+                    loss_value = loss.item()  # the one host read of a step (a sync on a GPU)
+                    if not math.isfinite(loss_value):
                         raise FloatingPointError(
-                            f"step {progress['step'] + 1}: the training loss is {loss.item()} "
+                            f"step {progress['step'] + 1}: the training loss is {loss_value} "
                             f"(dataset {train.root}); latest.pt keeps step {progress['step']} or "
                             "earlier"
                         )
@@ -317,13 +321,13 @@ def _train(cfg: dict, run_dir: Path) -> dict:
                     step, best = progress["step"], progress["best"]
                     bar.update(1)
                     bar.set_postfix(
-                        loss=f"{loss.item():.4f}", best_rmse=f"{best:.3f} (mean=1.0)", refresh=False
+                        loss=f"{loss_value:.4f}", best_rmse=f"{best:.3f} (mean=1.0)", refresh=False
                     )
                     out_of_time = deadline is not None and time.time() > deadline
                     if not (step % t.eval_every and step < t.max_steps and not out_of_time):
                         rmse = validate(net, val, adapter_cfg.window, t.val_windows)
                         metrics = {
-                            "train/loss": loss.item(),
+                            "train/loss": loss_value,
                             **{f"val/rmse_{k}": v for k, v in rmse.items()},
                         }
                         if rmse["all_norm"] < best:

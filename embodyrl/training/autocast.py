@@ -2,9 +2,13 @@
 
 from __future__ import annotations
 
+import contextlib
+
 import torch
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
+
+from embodyrl.modules.unique_rows import every_row
 
 
 class Autocast(TensorDictModuleBase):
@@ -12,20 +16,28 @@ class Autocast(TensorDictModuleBase):
 
     Parameters stay float32 (they are the wrapped module's own); only the matmuls run in
     bfloat16. URMA casts its outputs back to float32, so distributions stay float32.
+    ``every_row``: run it inside :func:`~embodyrl.modules.unique_rows.every_row` too (the
+    sync-free collection: no data-dependent shapes, so no host read per step).
     """
 
     def __init__(
-        self, module: TensorDictModuleBase, enabled: bool = True, device_type: str = "cpu"
+        self,
+        module: TensorDictModuleBase,
+        enabled: bool = True,
+        device_type: str = "cpu",
+        every_row: bool = False,
     ) -> None:
         super().__init__()
         self.module = module
         self.enabled = enabled
         self.device_type = device_type
+        self.every_row = every_row
         self.in_keys = module.in_keys
         self.out_keys = module.out_keys
 
     def forward(self, tensordict: TensorDictBase, *args, **kwargs) -> TensorDictBase:
-        with torch.autocast(self.device_type, dtype=torch.bfloat16, enabled=self.enabled):
+        rows = every_row() if self.every_row else contextlib.nullcontext()
+        with rows, torch.autocast(self.device_type, dtype=torch.bfloat16, enabled=self.enabled):
             return self.module(tensordict, *args, **kwargs)
 
 

@@ -83,10 +83,14 @@ class PPOTrainer:
         self.bf16_collect = resolve_bf16(c.ppo.bf16_collect)
 
         self.env = make_env(c.num_envs, c.seed, c.env, c.randomization)
+        # One device for the whole loop: the env's (its simulator's), docs/gpu.md.
+        self.device, sync_free = self.env.device, self.env.base_env.sync_free
         # Input sizes are the env's (e.g. env.privileged_heading widens the critic's input).
         model_cfg = replace(model_cfg, **URMAConfig.input_sizes(self.env.observation_spec))
         self.actor = make_urma_actor(model_cfg, spec=self.env.action_spec)
         self.critic = make_urma_critic(model_cfg)
+        self.actor.to(self.device)
+        self.critic.to(self.device)
         with torch.no_grad():
             probe = self.env.fake_tensordict()
             self.actor(probe)
@@ -94,9 +98,11 @@ class PPOTrainer:
         self._build_learner()
         self.collector = Collector(
             self.env,
-            Autocast(self.actor, enabled=self.bf16_collect),
+            Autocast(self.actor, self.bf16_collect, self.device.type, every_row=sync_free),
             frames_per_batch=c.frames_per_batch,
             total_frames=-1,
+            device=self.device,
+            track_traj_ids=not sync_free,  # (traj ids: a host read per step, used by nothing)
             trust_policy=True,
             auto_register_policy_transforms=False,
         )
@@ -146,7 +152,7 @@ class PPOTrainer:
             self.optimizer, p.lr_schedule, p.lr, p.target_kl, p.min_lr, p.max_lr
         )
         self.buffer = ReplayBuffer(
-            storage=LazyTensorStorage(c.frames_per_batch),
+            storage=LazyTensorStorage(c.frames_per_batch, device=self.device),
             sampler=SamplerWithoutReplacement(),
             batch_size=c.frames_per_batch // p.minibatches,
         )
@@ -309,7 +315,7 @@ class PPOTrainer:
         n = 0
         for _ in range(ppo.epochs * ppo.minibatches):
             batch = self.buffer.sample()
-            with torch.autocast("cpu", dtype=torch.bfloat16, enabled=self.bf16_learn):
+            with torch.autocast(self.device.type, dtype=torch.bfloat16, enabled=self.bf16_learn):
                 out = self.loss(batch)
             loss = sum(out[k] for k in LOSS_KEYS if k in out)
             self.optimizer.zero_grad(set_to_none=True)

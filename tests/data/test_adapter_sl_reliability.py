@@ -181,6 +181,7 @@ def test_sigkill_at_a_random_step_then_resume_equals_the_uninterrupted_run(tiny_
     "override, message",
     [
         ("train.lr=abc", r"train\.lr must be >= 0, got 'abc'"),
+        ("train.device=gpu", r"train\.device must be cpu, cuda or cuda:K, got 'gpu'"),
         ("seed=abc", r"bad config value seed='abc'"),
         ("+bogus=1", r"unknown config keys \['bogus'\] \(bogus=1\)"),
         ("logging.wandb_mode=on", r"logging\.wandb_mode='on'"),

@@ -8,7 +8,7 @@ import torch
 
 from embodyrl.modules import make_urma_actor, make_urma_critic
 from embodyrl.modules import unique_rows as unique_rows_module
-from embodyrl.modules.unique_rows import UniqueRows, per_unique_row
+from embodyrl.modules.unique_rows import UniqueRows, every_row, per_unique_row
 from tests.modules.test_urma import DESC, SMALL, make_td
 
 
@@ -24,6 +24,16 @@ def test_groups_equal_rows_and_rebuilds_input():
     unique = UniqueRows(x, row_dims=2)
     assert unique.num_unique == len(index.unique())
     assert torch.equal(unique.expand(unique.rows), x)
+
+
+def test_every_row_keeps_every_row_with_the_same_result():
+    x, index = repeated()
+    with every_row():
+        unique = UniqueRows(x, row_dims=2)
+        assert unique.num_unique == len(x) and unique.inverse is None
+        outside = per_unique_row(lambda r: r.sum((-1, -2)), x, row_dims=2)
+    assert UniqueRows(x, row_dims=2).num_unique == len(index.unique())  # grouping is back
+    assert torch.equal(outside, per_unique_row(lambda r: r.sum((-1, -2)), x, row_dims=2))
 
 
 def test_leading_dims_and_row_dims():
@@ -65,7 +75,8 @@ def test_per_unique_row_matches_direct_call_and_gradients():
 def test_key_collision_keeps_every_row(monkeypatch):
     x, _ = repeated()
     # a zero projection gives every row the same key: the element-wise check must catch it
-    monkeypatch.setitem(unique_rows_module._PROJECTIONS, 12, torch.zeros(12, dtype=torch.int64))
+    zeros = torch.zeros(12, dtype=torch.int64)
+    monkeypatch.setitem(unique_rows_module._PROJECTIONS, (12, torch.device("cpu")), zeros)
     unique = UniqueRows(x, row_dims=2)
     assert unique.num_unique == x.shape[0]
     assert torch.equal(unique.expand(unique.rows), x)

@@ -14,13 +14,10 @@ import embodyrl  # noqa: F401  (before mujoco: sets MUJOCO_GL)
 
 # isort: split
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
 import torch
-from hydra import compose, initialize_config_dir
-from torch.overrides import TorchFunctionMode
 from torchrl.envs.utils import check_env_specs
 
 from embodyrl.envs import Go2Env, Go2EnvConfig
@@ -28,7 +25,9 @@ from embodyrl.envs.body import GO2_NOMINAL, scaled_joint_range
 from embodyrl.robots.go2 import build_model
 from embodyrl.robots.go2 import constants as go2
 from embodyrl.sim import MujocoCpuBackend, SimBackend
+from tests.sim.host_reads import HostReads
 from tests.sim.test_mujoco_cpu import SETTERS, _model_fields, standing
+from tests.sim.warp_trainer import smoke_trainer
 
 pytest.importorskip("mujoco_warp", reason="the warp extra is not installed")
 from embodyrl.sim.mujoco_warp import MujocoWarpBackend  # noqa: E402
@@ -274,34 +273,20 @@ def test_state_dict_round_trip_continues_identically(pair, model):
 
 
 # ------------------------------------------------------------------------- host reads
-class HostReads(TorchFunctionMode):
-    """Counts the torch calls that read a tensor to the host (a sync and a copy on CUDA)."""
-
-    NAMES = ("cpu", "numpy", "item", "tolist", "__bool__", "__int__", "__float__", "__index__")
-
-    def __init__(self) -> None:
-        super().__init__()
-        self.calls: dict[str, int] = {}
-
-    def __torch_function__(self, func, types, args=(), kwargs=None):
-        name = getattr(func, "__name__", "")
-        if name in self.NAMES:
-            self.calls[name] = self.calls.get(name, 0) + 1
-        return func(*args, **(kwargs or {}))
-
-
 def test_the_backend_never_reads_to_the_host(pair):
     """Warp's CPU device shares host memory, so a copy costs nothing here; what is checked is
     that no call that would copy or synchronise on CUDA is made: stepping, reading, resetting,
     setting a body and pushing all stay torch/Warp ops on the device."""
     warp, _ = pair
-    ids = torch.tensor([1, 3])
+    ids, start, mass = torch.tensor([1, 3]), standing(2), torch.tensor([8.0, 9.0])
+    every, start_all = torch.tensor([True, False, True, False]), standing(N)
     with HostReads() as reads:
         for _ in range(3):
             warp.step(HOME.expand(N, -1))
             warp.qpos, warp.qvel, warp.sensordata, warp.unstable()
-        warp.set_state(ids, *standing(2))
-        warp.set_trunk_mass(ids, torch.tensor([8.0, 9.0]))
+        warp.set_state(ids, *start)
+        warp.reset_where(every, *start_all)
+        warp.set_trunk_mass(ids, mass)
         warp.set_joint_ranges(ids, RANGES.expand(2, -1, -1), clamp_targets=False)
         warp.push(ids, torch.ones(2, 3))
     assert reads.calls == {}
@@ -347,38 +332,25 @@ def test_env_on_warp_observes_what_the_c_engine_env_does(envs):
 
 
 def test_env_host_reads_per_step_do_not_grow_with_the_number_of_envs(envs):
-    """The env's own host reads (its ``bool(mask.any())`` branches) are a fixed few per
-    step, the same at 2 and 4 envs: no per-env Python loop. (The env keeps its tensors on
-    its own device; on CUDA these reads are syncs, docs/gpu.md.)"""
+    """The CPU path's host reads (its ``bool(mask.any())`` branches) are a fixed few per
+    step, the same at 2 and 4 envs: no per-env Python loop, no copy. (The sync-free path has
+    none at all: test_mujoco_warp_sync_free.py.)"""
     counts = []
     for env in (envs[0], Go2Env(num_envs=4, seed=3, cfg=Go2EnvConfig(backend="warp"))):
+        assert not env.sync_free  # "auto" on the CPU
         td = env.rand_step(env.reset())
         with HostReads() as reads:
             for _ in range(3):
                 td = env.rand_step(td["next"])
-        assert set(reads.calls) <= {"__bool__"}, reads.calls  # no .cpu(), .numpy(), .item()
-        counts.append(reads.calls.get("__bool__", 0))
+        assert not {"cpu", "numpy", "item", "tolist", "to_device"} & set(reads.calls)
+        counts.append(reads.calls)
     assert counts[0] == counts[1]
 
 
 def test_one_ppo_iteration_runs_on_warp(tmp_path):
-    from embodyrl.training.ppo import PPOTrainer
-
-    overrides = [
-        "preset=smoke",
-        "logging.wandb_mode=disabled",
-        "threads=1",
-        "eval.every=0",
-        "total_frames=64",
-        "++env.backend=warp",
-        "+randomization.curriculum={initial_level:0.5,step:0.1}",
-    ]
-    configs = str(Path(__file__).resolve().parents[2] / "configs")
-    with initialize_config_dir(config_dir=configs, version_base="1.3"):
-        cfg = compose("ppo_urma", overrides=overrides)
     threads = torch.get_num_threads()
     try:
-        trainer = PPOTrainer(cfg, tmp_path)
+        trainer = smoke_trainer(tmp_path, "total_frames=64")
         assert isinstance(trainer.env.base_env.sim, MujocoWarpBackend)
         metrics = trainer.train()
     finally:

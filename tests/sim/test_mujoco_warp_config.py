@@ -11,6 +11,7 @@ import sys
 from pathlib import Path
 
 import pytest
+import torch
 from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 
@@ -48,6 +49,18 @@ def test_good_backend_settings_pass():
 def test_the_default_is_the_c_engine():
     env = Go2Env(num_envs=2, seed=0, nthread=1)
     assert Go2EnvConfig().backend == "mujoco_cpu" and isinstance(env.sim, MujocoCpuBackend)
+    assert env.device == torch.device("cpu") and not env.sync_free  # sync_free="auto"
+
+
+def test_the_c_engine_cannot_feed_an_env_on_a_gpu_and_sync_free_is_a_bool_or_auto():
+    with pytest.raises(ValueError, match=r"device='cuda' needs a simulator on that device"):
+        Go2Env(num_envs=2, device="cuda")
+    with pytest.raises(TypeError, match=r"sync_free \(true, false or 'auto'\) must be true"):
+        Go2EnvConfig(sync_free="yes")
+    env = Go2Env(num_envs=2, cfg=Go2EnvConfig(sync_free=True, episode_length=2), nthread=1)
+    assert env.sync_free  # on the C engine too (its reset_where picks rows on the host)
+    steps = env.rollout(5, break_when_any_done=False)
+    assert steps["next", "step_count"].flatten(1).tolist() == [[1, 2, 1, 2, 1]] * 2
 
 
 def test_unknown_names_are_refused_by_the_factory_too():
