@@ -38,8 +38,9 @@ def main(cfg: DictConfig) -> None:
     setup = make_setup(exp)
     protocol = {"experiment": name, "size": cfg.size, "config": to_plain(cfg.experiment)}
     protocol["sources"] = setup.sources
+    commit = git_commit()  # the code that runs, read before the (long) run
     results = run_experiment(setup, out_dir, protocol)
-    protocol["command"], protocol["commit"] = shlex.join(["python", *sys.argv]), git_commit()
+    protocol["command"], protocol["commit"] = shlex.join(["python", *sys.argv]), commit
     written = write_outputs(out_dir, results, exp, protocol)
     for path in written:
         print(f"wrote {path}")
