@@ -28,6 +28,8 @@ model:                      # overrides of embodyrl.modules.URMAConfig; sized fo
   core_sizes: [256, 128, 64]
   decoder_hidden: 64
   critic_sizes: [256, 128, 64]
+implicit: null              # the implicit policy instead of URMA (preset=implicit): overrides
+                            # of embodyrl.modules.implicit.ImplicitConfig; needs env.history_window
 
 ppo:
   epochs: 3

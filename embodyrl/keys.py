@@ -91,6 +91,15 @@ FED_BODY_DESCRIPTION = (ESTIMATE, "body_description_fed")
 """Adaptive policy with ``body="nominal"``: the canonical Go2's body description it feeds the
 frozen policy in place of the estimate [N, 1] (the estimate stays under its own key)."""
 
+IMPLICIT = "implicit"
+"""Sub-tensordict of the implicit policy's intermediates (no estimate, no description)."""
+
+IMPLICIT_JOINT_LATENT = (IMPLICIT, "joint_latent")
+"""Implicit policy: per-joint latent from the history window [N, J, L]."""
+
+IMPLICIT_BODY_DESCRIPTION = (IMPLICIT, "body_description")
+"""Implicit policy: the canonical Go2's body description it feeds its decoder [N, 1]."""
+
 
 def reward_term(name: str) -> tuple[str, str]:
     """Key of one reward term, e.g. ``reward_term("tracking_xy")``."""

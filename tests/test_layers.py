@@ -23,9 +23,11 @@ RANKS = {
     "sim": 2,
     "envs": 3,
     "embodiment": 4,
+    # adaptation/ (the history window the adapters and the implicit policy read) stands on
+    # envs alone: tasks appends it (env.history_window), modules read its feature count.
+    "adaptation": 4.5,
     "modules": 5,
     "tasks": 5,
-    "adaptation": 5,
     # data/ (dataset collection and storage) builds on tasks, modules and adaptation, and
     # both consumers import it: training (the adapter's supervised loop) and eval.
     "data": 5.5,

@@ -189,6 +189,10 @@ class Go2EnvConfig:
     # True: the critic's privileged observation also carries the world-frame heading drift
     # (sin e, 1 - cos e), so the value of a drifting state is observable to it.
     privileged_heading: bool = False
+    # Steps of the interaction-history window (embodyrl.adaptation.HistoryWindow) the env
+    # factory appends to the observation, for a policy that reads it (the implicit policy);
+    # None: no window.
+    history_window: int | None = None
     # Simulator (docs/gpu.md): "mujoco_cpu" (MuJoCo's C engine) or "warp" (MuJoCo Warp, which
     # runs on warp_device: "cpu", "cuda" or "cuda:K").
     backend: str = "mujoco_cpu"
@@ -217,6 +221,8 @@ class Go2EnvConfig:
         check_number("init_height_clearance", self.init_height_clearance, 0.0, 0.5)
         check_bool("clamp_targets_to_joint_range", self.clamp_targets_to_joint_range)
         check_bool("privileged_heading", self.privileged_heading)
+        if self.history_window is not None:
+            check_count("history_window", self.history_window)
         if self.backend not in BACKENDS:
             raise ValueError(f"backend={self.backend!r} is unknown; allowed: {sorted(BACKENDS)}")
         if self.sync_free != "auto":

@@ -11,13 +11,15 @@ from torchrl.modules import ProbabilisticActor
 
 from embodyrl.checkpoint import load_checkpoint
 from embodyrl.config_utils import dataclass_from_dict
-from embodyrl.modules.urma import URMAConfig, make_urma_actor
+from embodyrl.modules.implicit import implicit_config, make_actor
+from embodyrl.modules.urma import URMAConfig
 
 
 def load_policy(
     checkpoint: str | Path, *, trusted: bool = False
 ) -> tuple[ProbabilisticActor, dict]:
-    """(the checkpoint's URMA actor in eval mode, the checkpoint dict).
+    """(the checkpoint's actor in eval mode, the checkpoint dict): URMA, or the implicit
+    policy (:mod:`embodyrl.modules.implicit`) when its config sets ``implicit``.
 
     The checkpoint is read with the safe loader (:func:`embodyrl.checkpoint.load_checkpoint`);
     ``trusted=True`` is the explicit opt-in for old checkpoints that hold pickled objects.
@@ -26,7 +28,7 @@ def load_policy(
     if "actor" not in state or "config" not in state:
         raise ValueError(f"{checkpoint} is not a PPO checkpoint (no 'actor'/'config' entries)")
     model_cfg = dataclass_from_dict(URMAConfig, state["config"].get("model"), "model")
-    actor = make_urma_actor(model_cfg)
+    actor = make_actor(model_cfg, implicit_config(state["config"]))
     actor.load_state_dict(state["actor"])
     actor.eval()
     return actor, state

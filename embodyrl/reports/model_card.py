@@ -21,6 +21,7 @@ from embodyrl.eval.plots import plot_eval_curves, plot_learning_curves
 from embodyrl.inference import convert_checkpoint
 from embodyrl.io import atomic_write
 from embodyrl.provenance import LINEAGE_FILE, git_commit, lineage
+from embodyrl.reports.budget import budget_lines
 from embodyrl.reports.lineage import read_lineage, write_lineage
 from embodyrl.reports.tables import (
     comparison_table,
@@ -197,6 +198,7 @@ def render_card(out_dir: str | Path, state: Mapping[str, Any] | None = None) -> 
         *[f"- trained at commit `{c}`" for c in dict.fromkeys(state.get("commits", []))],
         f"- exported at commit `{evaluation.get('exported_at', protocol.get('commit', '?'))}`",
         f"- frames: {c['frames']:,} in {c['iteration']} PPO iterations (last stage)",
+        *budget_lines(state, out.parent / "base_policy" / LINEAGE),
         f"- wall-clock: {c['wall_clock_s'] / 60:.1f} min (training loop, all segments)",
         f"- resumes: {c['resumes']}",
         "",

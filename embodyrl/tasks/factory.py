@@ -7,6 +7,7 @@ from typing import Any
 
 from torchrl.envs import Compose, RewardSum
 
+from embodyrl.adaptation.history import HistoryWindow
 from embodyrl.config_utils import dataclass_from_dict, to_plain
 from embodyrl.envs import Go2Env, Go2EnvConfig
 from embodyrl.envs.transformed import Go2TransformedEnv
@@ -21,7 +22,8 @@ def make_env(
     *,
     nthread: int | None = None,
 ) -> Go2TransformedEnv:
-    """``Go2Env`` + optional ``EmbodimentRandomization`` + an episode-return counter.
+    """``Go2Env`` + optional ``EmbodimentRandomization`` + an episode-return counter (+ the
+    interaction-history window when ``env_cfg`` sets ``history_window``).
 
     ``env_cfg`` overrides fields of :class:`Go2EnvConfig`; ``randomization`` holds the
     keyword arguments of :class:`~embodyrl.embodiment.EmbodimentRandomization` (``None``
@@ -36,4 +38,6 @@ def make_env(
 
         transforms.append(EmbodimentRandomization(**randomization, seed=seed))
     transforms.append(RewardSum(in_keys=[REWARD], out_keys=[EPISODE_REWARD]))
+    if cfg.history_window is not None:  # the implicit policy's input (env.history_window)
+        transforms.append(HistoryWindow.for_env_config(cfg, cfg.history_window))
     return Go2TransformedEnv(base, Compose(*transforms))

@@ -200,6 +200,9 @@ class TrainConfig:
     """kwargs of EmbodimentRandomization (null: the nominal Go2)"""
     model: dict = field(default_factory=dict)
     """overrides of embodyrl.modules.URMAConfig (validated there)"""
+    implicit: dict | None = None
+    """the implicit policy's history encoder (embodyrl.modules.implicit.ImplicitConfig, its
+    window is env.history_window; validated there); null: URMA told its description"""
     eval: dict = field(default_factory=dict)
     """the evaluator's config (validated by the evaluator the recipe builds)"""
     ppo: PPOConfig = field(default_factory=PPOConfig)

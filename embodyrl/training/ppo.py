@@ -28,8 +28,10 @@ from tqdm import tqdm
 
 from embodyrl.checkpoint import CheckpointError, CheckpointManager, load_checkpoint
 from embodyrl.config_utils import dataclass_from_dict, to_plain
+from embodyrl.keys import HISTORY, HISTORY_MASK, NEXT
 from embodyrl.logging import RunLogger
-from embodyrl.modules import URMAConfig, make_urma_actor, make_urma_critic
+from embodyrl.modules import URMAConfig, make_urma_critic
+from embodyrl.modules.implicit import implicit_config, make_actor
 from embodyrl.signals import safe_stderr
 from embodyrl.tasks.factory import make_env
 from embodyrl.training.autocast import Autocast, resolve_bf16
@@ -67,6 +69,7 @@ class PPOTrainer:
         self.raw_cfg = to_plain(cfg)
         self.cfg = c = TrainConfig.from_cfg(self.raw_cfg)
         model_cfg = dataclass_from_dict(URMAConfig, c.model, "model")
+        implicit = implicit_config(self.raw_cfg)  # None: URMA told its description
         resume_state = load_checkpoint(c.resume) if c.resume else None
         if resume_state is not None:
             check_resume_config(resume_state["config"], self.raw_cfg)
@@ -87,7 +90,7 @@ class PPOTrainer:
         self.device, sync_free = self.env.device, self.env.base_env.sync_free
         # Input sizes are the env's (e.g. env.privileged_heading widens the critic's input).
         model_cfg = replace(model_cfg, **URMAConfig.input_sizes(self.env.observation_spec))
-        self.actor = make_urma_actor(model_cfg, spec=self.env.action_spec)
+        self.actor = make_actor(model_cfg, implicit, spec=self.env.action_spec)
         self.critic = make_urma_critic(model_cfg)
         self.actor.to(self.device)
         self.critic.to(self.device)
@@ -309,6 +312,8 @@ class PPOTrainer:
         ppo = self.cfg.ppo
         with torch.no_grad():
             data = self.gae(data)
+        # The next step's history window is read by no loss term (GAE is done): not stored.
+        data = data.exclude((NEXT, HISTORY), (NEXT, HISTORY_MASK))
         self.buffer.empty()
         self.buffer.extend(data.reshape(-1))
         sums: dict[str, float] = {}

@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING, Any
 from tensordict import TensorDict
 from torchrl.checkpoint import GlobalRNGState
 
+from embodyrl.modules.implicit import load_actor_weights
 from embodyrl.modules.loading import load_widening_inputs
 from embodyrl.provenance import git_commit
 
@@ -93,8 +94,11 @@ class RunState:
     def load_weights(self, state: Mapping[str, Any]) -> None:
         """Actor and critic only (``init_from``: a new run from another run's weights). The
         critic may have gained inputs (e.g. ``env.privileged_heading``): its new input columns
-        start at zero weight, so it starts as the loaded critic."""
-        self.trainer.actor.load_state_dict(state["actor"])
+        start at zero weight, so it starts as the loaded critic. An implicit actor takes a URMA
+        actor's weights and keeps its own history encoder (:mod:`embodyrl.modules.implicit`)."""
+        new = load_actor_weights(self.trainer.actor, state["actor"])
+        if new:
+            print(f"init_from: actor's history encoder new ({len(new)} entries keep their init)")
         for entry in load_widening_inputs(self.trainer.critic, state["critic"]):
             print(f"init_from: critic {entry} (new inputs start at zero weight)")
 

@@ -3,8 +3,10 @@
 Models: ``no_adaptation`` (the base policy told the canonical Go2), ``explicit`` / ``latent``
 (the adaptive policy with that adapter), ``oracle`` (told the truth in the adapter's columns,
 canonical values elsewhere: decision 1 of issue 27, ``descriptions=[adaptable]``),
-``oracle_all`` (told every true value) and ``implicit`` (listed, not yet trained: reported
-as such). ``size: smoke`` applies the file's ``smoke:`` overrides (tiny trials and steps).
+``oracle_all`` (told every true value) and ``implicit`` (the implicit end-to-end policy of
+``implicit: <zoo name or checkpoint>``, e.g. ``+experiment.implicit=<run>/checkpoints/latest.pt``;
+without one it is reported as not trained). ``size: smoke`` applies the file's ``smoke:``
+overrides (tiny trials and steps).
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ from embodyrl.config_utils import to_plain
 KINDS = ("sweeps", "abrupt", "hardware", "gaits")
 MODELS = ("no_adaptation", "explicit", "latent", "oracle", "oracle_all", "implicit")
 NOT_TRAINED = ("implicit",)
+"""Models reported as not trained unless the experiment names their checkpoint."""
 LABELS = {
     "no_adaptation": "No Adaptation",
     "explicit": "Explicit",
@@ -49,6 +52,7 @@ class ExperimentConfig:
     sweeps: dict[str, list[float]] = field(default_factory=dict)
     conditions: list[Any] = field(default_factory=list)
     change_at_s: float | None = None
+    implicit: str | None = None
 
     def __post_init__(self) -> None:
         _check("kind", self.kind, self.kind in KINDS, f"one of {list(KINDS)}")
@@ -63,6 +67,12 @@ class ExperimentConfig:
                     bool(self.adapters.get(m)),
                     "a zoo name or file",
                 )
+        _check(
+            "implicit",
+            self.implicit,
+            self.implicit is None or (isinstance(self.implicit, str) and self.implicit),
+            "null or a zoo name or checkpoint of the implicit policy",
+        )
         for key in ("trials", "seed"):
             v = getattr(self, key)
             _check(

@@ -37,6 +37,7 @@ from embodyrl.eval.paper.probes import (
 )
 from embodyrl.eval.rollout import base_go2
 from embodyrl.eval.threads import torch_threads
+from embodyrl.modules.implicit import is_implicit
 from embodyrl.modules.loading import load_policy
 from embodyrl.tasks.band import EvaluationBand
 from embodyrl.tasks.condition_env import change_index, make_condition_env
@@ -87,6 +88,17 @@ class Setup:
     band: EvaluationBand | None
     adaptive: dict[str, AdaptiveProbe]
     sources: dict[str, str]
+    implicit: Any = None
+    """The implicit policy (``cfg.implicit``), or None: reported as not trained."""
+    implicit_env_cfg: dict | None = None
+    """Its own training env config (its history window included)."""
+
+    def env_cfg_of(self, model: str) -> dict | None:
+        """The env config ``model`` runs in: the implicit policy's own, else the base policy's."""
+        return self.implicit_env_cfg if model == "implicit" else self.env_cfg
+
+    def trained(self, model: str) -> bool:
+        return model not in NOT_TRAINED or (model == "implicit" and self.implicit is not None)
 
 
 def make_setup(cfg: ExperimentConfig) -> Setup:
@@ -101,7 +113,18 @@ def make_setup(cfg: ExperimentConfig) -> Setup:
             adapter_file = resolve(cfg.adapters[model], kind="adapter")
             adaptive[model], _ = load_adaptive_probe(policy_file, adapter_file, env_cfg)
             sources[model] = str(adapter_file)
-    return Setup(cfg, policy, env_cfg, band, adaptive, sources)
+    setup = Setup(cfg, policy, env_cfg, band, adaptive, sources)
+    if "implicit" in cfg.models and cfg.implicit is not None:
+        implicit_file = resolve(cfg.implicit, kind="policy")
+        setup.implicit, implicit_state = load_policy(implicit_file)
+        if not is_implicit(setup.implicit):
+            raise ValueError(
+                f"experiment.implicit={cfg.implicit!r} is not an implicit policy (its run config "
+                "has implicit: null): use a checkpoint of preset=implicit"
+            )
+        setup.implicit_env_cfg = implicit_state["config"].get("env")
+        sources["implicit"] = str(implicit_file)
+    return setup
 
 
 def _convergence(kept, cond: Condition, index: int, end: torch.Tensor, dt: float) -> dict:
@@ -128,9 +151,9 @@ def _convergence(kept, cond: Condition, index: int, end: torch.Tensor, dt: float
 def run_pair(setup: Setup, cond: Condition, model: str) -> dict[str, Any]:
     """One (condition, model) result: the summary, its split at the change, and the
     experiment's per-step extras (convergence for changes, trial 0's foot contacts)."""
-    cfg = setup.cfg
-    env = make_condition_env(cond, cfg.trials, cfg.seed, setup.env_cfg, setup.band)
-    index = change_index(cond, setup.env_cfg)
+    cfg, env_cfg = setup.cfg, setup.env_cfg_of(model)
+    env = make_condition_env(cond, cfg.trials, cfg.seed, env_cfg, setup.band)
+    index = change_index(cond, env_cfg)
     fed, keep = probe_policy_or_adaptive(setup, model, env)
     if cfg.kind == "gaits":
         env.append_transform(FootContact())
@@ -165,6 +188,8 @@ def probe_policy_or_adaptive(setup: Setup, model: str, env) -> tuple[Any, tuple]
         record = ChangeRecord(probe.columns if probe.explicit else None)
         keep = probe.keys + (tuple(record.out_keys) if setup.cfg.kind == "abrupt" else ())
         return TensorDictSequential(probe.fed(), record), keep
+    if model == "implicit":  # reads its history window, no description
+        return setup.implicit, ()
     return probe_policy(setup.policy, DESCRIPTION[model], setup.env_cfg), ()
 
 
@@ -202,7 +227,7 @@ def run_experiment(
             row = results.setdefault(cond.name, {})
             if model in row:
                 continue
-            if model in NOT_TRAINED:
+            if not setup.trained(model):
                 row[model] = {"status": "not trained"}
             else:
                 row[model] = run_pair(setup, cond, model)
