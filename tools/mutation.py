@@ -123,23 +123,29 @@ def run_module(
 ) -> dict:
     """Mutate and test one module in its workspace; its log is ``mutmut.log`` there. With
     ``survivors``, only the mutants that survived the last full run are tried again (the
-    tests only grew since), and the score counts the full run's kills plus the new ones."""
+    tests only grew since), and those no test reached; the score counts the full run's kills
+    plus the new ones."""
     full_path = WORK / name / "result_full.json"
     full = json.loads(full_path.read_text()) if survivors else None
+    names = full["survived"] + full["no_tests"] if full else mutant_globs(spec)
+    if full and not names:  # nothing left to retry (mutmut given no names would run all)
+        out = {**full, "rerun_of": full["tests_at"]}
+        (WORK / name / "result.json").write_text(json.dumps(out, indent=2) + "\n")
+        return out
     ws = workspace(name, spec, base, rev)
-    names = full["survived"] if full else mutant_globs(spec)
     cmd = [sys.executable, "-m", "mutmut", "run", f"--max-children={children}", *names]
     env = {**os.environ, "PYTHONDONTWRITEBYTECODE": "1"}
     with open(ws / "mutmut.log", "w") as log:
         rc = subprocess.call(cmd, cwd=ws, env=env, stdout=log, stderr=log)
     out = {"module": name, "rc": rc, "tests_at": rev or "working tree", **results(ws, spec)}
     if full:
-        alive = set(out["survived"]) | set(out["not_checked"])  # not tried again: alive
-        still = [m for m in full["survived"] if m in alive]
-        killed_now = len(full["survived"]) - len(still)
-        out.update(checked=full["checked"], killed=full["killed"] + killed_now, survived=still)
-        out.update(score=out["killed"] / out["checked"], rerun_of=full["tests_at"])
-        out.update(not_checked=full["not_checked"], no_tests=full["no_tests"])
+        unrun = set(out["not_checked"])  # a survivor not tried again stays alive
+        still = sorted(set(out["survived"]) | (set(full["survived"]) & unrun))
+        no_tests = [m for m in full["no_tests"] if m in set(out["no_tests"]) | unrun]
+        gained = len(full["no_tests"]) - len(no_tests)  # now reached by a test
+        out.update(checked=full["checked"] + gained, killed=full["killed"] + out["killed"])
+        out.update(survived=still, score=out["killed"] / out["checked"], rerun_of=full["tests_at"])
+        out.update(not_checked=full["not_checked"], no_tests=no_tests)
     else:
         full_path.write_text(json.dumps(out, indent=2) + "\n")
     (ws / "result.json").write_text(json.dumps(out, indent=2) + "\n")

@@ -125,6 +125,9 @@ def test_gap_status_and_hard_conditions():
     assert gap_status(row(60.0), row(40.0)) == GAP
     assert gap_status(row(43.0), row(40.0)) == NO_GAP  # 41 < 42: the intervals overlap
     assert gap_status(row(30.0), row(40.0)) == ORACLE_BELOW
+    # Closed intervals that touch overlap: [42, 46] and [38, 42] share 42, so no gap either way.
+    assert gap_status(row(44.0), row(40.0)) == NO_GAP
+    assert gap_status(row(36.0), row(40.0)) == NO_GAP
     assert not is_hard("nominal") and not is_hard("nominal_turning")
     assert is_hard("fr_leg_0.1") and is_hard("rr_locked") and is_hard("payload_2.5kg")
 
@@ -250,3 +253,29 @@ def test_recipe_writes_adaptation_json_that_results_doc_renders(tmp_path, monkey
     assert len(data["protocol"]["adapters"]["explicit"]["md5"]) == 32
     section = artifact_sections(out.parent)["adaptation:adaptation"]
     assert "### Share of the Oracle - No Adaptation gap in return closed" in section
+
+
+def test_each_target_passes_at_its_threshold():
+    """The targets read ">= 0.8" and "CI high >= No Adaptation's CI low": equality passes."""
+    base, ad = base_eval(), adapters()
+    rows = ad["explicit"]["results"]
+    rows["fr_leg_0.3"]["adaptive"] = row(56.0, survival=0.8)  # S = 16 / 20 = 0.8
+    rows["fl_locked"]["adaptive"] = row(26.0)  # S = 16 / 20 = 0.8
+    rows["payload_5kg"]["adaptive"] = row(36.0, survival=0.8)  # CI high 38 = NA's CI low 38
+    targets = combine(base, ad)["targets"]["explicit"]
+    assert targets["mean_share_closed"]["value"] == 0.8 and targets["mean_share_closed"]["passed"]
+    assert targets["survival"]["conditions"]["payload_5kg"] == {"value": 0.8, "passed": True}
+    assert targets["survival"]["passed"]
+    assert targets["never_below_no_adaptation"] == {"violations": [], "passed": True}
+
+
+def test_a_survival_condition_not_evaluated_fails_its_target():
+    base, ad = base_eval(), adapters()
+    for ev in (base, *ad.values()):
+        del ev["results"]["payload_5kg"]
+    data = combine(base, ad)
+    survival = data["targets"]["explicit"]["survival"]
+    assert survival["conditions"]["payload_5kg"] == {"value": None, "passed": False}
+    assert survival["conditions"]["fr_leg_0.3"] == {"value": 1.0, "passed": True}
+    assert not survival["passed"]
+    assert "payload_5kg not evaluated" in "\n".join(adaptation_lines(data))
