@@ -1,5 +1,7 @@
 """HistoryWindow: window contents, masks across partial resets, collectors, rollouts, specs."""
 
+import re
+
 import pytest
 import torch
 from tensordict import TensorDict
@@ -10,6 +12,7 @@ from torchrl.envs.utils import check_env_specs
 
 from embodyrl.adaptation import FEATURE_NAMES, HistoryWindow, StepFeatures
 from embodyrl.adaptation.features import step_features
+from embodyrl.envs.config import Go2EnvConfig, ObservationScales
 from embodyrl.keys import HISTORY, HISTORY_MASK
 from embodyrl.tasks.factory import make_env
 
@@ -159,15 +162,21 @@ class ScriptedStates(EnvBase):
         pass
 
 
+def scripted(window: HistoryWindow, steps: int) -> TensorDict:
+    """The observation after ``steps`` steps of :class:`ScriptedStates` seen through ``window``."""
+    env = TransformedEnv(ScriptedStates(), window)
+    td = env.reset()
+    for _ in range(steps):
+        td = env.step(td.set("action", torch.zeros(1, 12)))["next"]
+    return td
+
+
 def test_each_derived_feature_against_a_hand_computation():
     """action_scale 0.25 and joint_pos_scale 2 (not the defaults): tracking error =
     0.25 * 0.4 - 0.1 (t + 1) / 2 = 0.05, 0.0, -0.05 at t = 0, 1, 2 (positive while the PD
     target is ahead of the joint); gravity x, y are body_state[6:8] = 7, 8 (+10 t); the
     trunk rates x, y are body_state[0:2] = 1, 2 (+10 t); all the same on every joint."""
-    env = TransformedEnv(ScriptedStates(), HistoryWindow(3, action_scale=0.25, joint_pos_scale=2.0))
-    td = env.reset()
-    for _ in range(2):
-        td = env.step(td.set("action", torch.zeros(1, 12)))["next"]
+    td = scripted(HistoryWindow(3, action_scale=0.25, joint_pos_scale=2.0), steps=2)
     window = td[HISTORY][0]  # [J, T, 8], oldest step first: t = 0, 1, 2
     assert td[HISTORY_MASK].tolist() == [[True, True, True]]
     expected = {
@@ -184,3 +193,56 @@ def test_each_derived_feature_against_a_hand_computation():
         torch.testing.assert_close(got, torch.tensor(values).expand(12, 3), msg=name)
     joint_vel = window[..., FEATURE_NAMES.index("joint_vel")]
     torch.testing.assert_close(joint_vel, -torch.arange(1.0, 13.0)[:, None].expand(12, 3))
+
+
+def test_steps_before_the_episode_are_zeros_and_the_per_step_keys_are_dropped():
+    """Window 4 after one step: two steps exist (joint_pos 0.1, 0.2), the two before the
+    episode are zeros (not copies of the first frame) and masked."""
+    td = scripted(HistoryWindow(4), steps=1)
+    expected = torch.tensor([0.0, 0.0, 0.1, 0.2]).expand(12, 4)
+    torch.testing.assert_close(td[HISTORY][0, :, :, 0], expected)
+    assert torch.all(td[HISTORY][0, :, :2] == 0)
+    assert td[HISTORY_MASK].tolist() == [[False, False, True, True]]
+    assert not {"history_frame", "history_valid"} & set(td.keys())
+
+
+def test_the_default_window_is_20_steps_and_one_step_is_allowed():
+    assert HistoryWindow().window == 20
+    assert scripted(HistoryWindow(), steps=0)[HISTORY].shape == (1, 12, 20, 8)
+    one = scripted(HistoryWindow(1), steps=1)  # only this step's frame: joint_pos 0.2
+    assert HistoryWindow(1).window == 1 and one[HISTORY_MASK].tolist() == [[True]]
+    torch.testing.assert_close(one[HISTORY][0, :, 0, 0], torch.full((12,), 0.2))
+
+
+def test_for_env_config_takes_the_env_scales():
+    """action_scale 0.5, joint_pos scale 4: tracking error = 0.5 * 0.4 - 0.1 (t + 1) / 4 =
+    0.175, 0.15 at t = 0, 1."""
+    cfg = Go2EnvConfig(action_scale=0.5, obs_scales=ObservationScales(joint_pos=4.0))
+    window = HistoryWindow.for_env_config(cfg, window=2)
+    assert window.window == 2
+    td = scripted(window, steps=1)
+    error = td[HISTORY][0, :, :, FEATURE_NAMES.index("tracking_error")]
+    torch.testing.assert_close(error, torch.tensor([0.175, 0.15]).expand(12, 2))
+    assert HistoryWindow.for_env_config(cfg).window == 20
+
+
+def test_step_features_declares_its_keys_and_keeps_any_batch():
+    """Batch [2, 3] (e.g. several batched envs): the frame is [2, 3, J, 1, 8]."""
+    transform = StepFeatures(0.3, 1.0)
+    assert transform.in_keys == ["joint_state", "body_state"]
+    assert transform.out_keys == ["history_frame", "history_valid"]
+    td = TensorDict(
+        {"joint_state": torch.randn(2, 3, 12, 3), "body_state": torch.randn(2, 3, 9)}, [2, 3]
+    )
+    out = transform._call(td)
+    assert out["history_frame"].shape == (2, 3, 12, 1, 8)
+    assert out["history_valid"].shape == (2, 3, 1) and bool(out["history_valid"].all())
+
+
+@pytest.mark.parametrize(
+    ("joint", "body"), [((2, 12, 4), (2, 9)), ((2, 12, 3), (2, 8)), ((2, 12, 2), (2, 10))]
+)
+def test_step_features_rejects_a_wrong_last_dimension_naming_both_shapes(joint, body):
+    shown = f"got {joint} and {body}"
+    with pytest.raises(ValueError, match=re.escape(shown)):
+        step_features(torch.zeros(joint), torch.zeros(body), 0.3)
