@@ -4,6 +4,7 @@ python recipes/evaluate.py experiment=sweeps       # FR / all-legs scale, trunk 
 python recipes/evaluate.py experiment=abrupt       # changes at 5 s; convergence time
 python recipes/evaluate.py experiment=hardware     # the paper's table, in simulation
 python recipes/evaluate.py experiment=gaits        # foot-contact timelines
+python recipes/evaluate.py experiment=all          # all four, each into out_dir/<name>
 python recipes/evaluate.py experiment=hardware size=smoke   # tiny, for tests
 
 The experiment's settings are checked before any work; results go to ``out_dir`` with a
@@ -21,9 +22,9 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
 from embodyrl.config_utils import to_plain
-from embodyrl.eval.paper.config import experiment_config
 from embodyrl.eval.paper.outputs import write_outputs
-from embodyrl.eval.paper.run import experiment_conditions, make_setup, run_experiment
+from embodyrl.eval.paper.run import make_setup, run_experiment
+from embodyrl.eval.paper.suite import ALL, planned
 from embodyrl.eval.paper.wandb_log import check_mode, log_experiment
 from embodyrl.provenance import git_commit
 
@@ -31,22 +32,25 @@ from embodyrl.provenance import git_commit
 @hydra.main(config_path="../configs", config_name="evaluate", version_base="1.3")
 def main(cfg: DictConfig) -> None:
     name = HydraConfig.get().runtime.choices["experiment"]
-    exp = experiment_config(to_plain(cfg.experiment), cfg.size)
-    experiment_conditions(exp)  # names and changes checked before any model is loaded
+    plan = planned(name, to_plain(cfg.experiment), cfg.size)  # all checked before any work
     check_mode(cfg.wandb_mode)
-    out_dir = Path(cfg.out_dir or f"runs/evaluate/{name}_{cfg.size}")
-    setup = make_setup(exp)
-    protocol = {"experiment": name, "size": cfg.size, "config": to_plain(cfg.experiment)}
-    protocol["sources"] = setup.sources
-    commit = git_commit()  # the code that runs, read before the (long) run
-    results = run_experiment(setup, out_dir, protocol)
-    protocol["command"], protocol["commit"] = shlex.join(["python", *sys.argv]), commit
-    written = write_outputs(out_dir, results, exp, protocol)
-    for path in written:
-        print(f"wrote {path}")
-    run_dir = log_experiment(out_dir, name, protocol, written, cfg.wandb_mode)
-    if run_dir is not None:
-        print(f"W&B ({cfg.wandb_mode}): {run_dir}")
+    root = Path(cfg.out_dir or f"runs/evaluate/{name}_{cfg.size}")
+    for exp_name, (spec, exp) in plan.items():
+        out_dir = root / exp_name if name == ALL else root
+        if name == ALL:
+            print(f"== {exp_name} -> {out_dir}")
+        setup = make_setup(exp)
+        protocol = {"experiment": exp_name, "size": cfg.size, "config": spec}
+        protocol["sources"] = setup.sources
+        commit = git_commit()  # the code that runs, read before the (long) run
+        results = run_experiment(setup, out_dir, protocol)
+        protocol["command"], protocol["commit"] = shlex.join(["python", *sys.argv]), commit
+        written = write_outputs(out_dir, results, exp, protocol)
+        for path in written:
+            print(f"wrote {path}")
+        run_dir = log_experiment(out_dir, exp_name, protocol, written, cfg.wandb_mode)
+        if run_dir is not None:
+            print(f"W&B ({cfg.wandb_mode}): {run_dir}")
 
 
 if __name__ == "__main__":

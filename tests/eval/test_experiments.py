@@ -16,6 +16,7 @@ import yaml
 from embodyrl.eval.paper.config import experiment_config
 from embodyrl.eval.paper.outputs import write_outputs
 from embodyrl.eval.paper.run import make_setup, run_experiment
+from embodyrl.eval.paper.suite import planned
 from embodyrl.paths import config_dir
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -130,3 +131,28 @@ def test_bad_sweeps_and_sizes_are_refused():
         experiment_config({**spec("sweeps"), "sweeps": {"mass": [1.0]}})
     with pytest.raises(ValueError, match=r"experiment.size='tiny'"):
         experiment_config(spec("sweeps"), "tiny")
+
+
+def test_all_plans_every_listed_experiment_and_checks_them_before_any_work():
+    plan = planned("all", {"experiments": ["hardware", "gaits"], "seed": 7}, "smoke")
+    assert list(plan) == ["hardware", "gaits"]
+    assert plan["hardware"][1].trials == 2 and plan["gaits"][1].seed == 7  # smoke size, common key
+    with pytest.raises(ValueError, match=r"experiment 'sweep' is not one of \['abrupt', 'gaits'"):
+        planned("all", {"experiments": ["hardware", "sweep"]}, "full")
+    with pytest.raises(ValueError, match=r"experiment.trials=0"):
+        planned("all", {"experiments": ["hardware"], "trials": 0}, "full")
+    with pytest.raises(ValueError, match=r"experiments=None"):
+        planned("all", {}, "full")
+
+
+def test_all_at_smoke_size_through_the_recipe(tmp_path):
+    # two of the four (each is tested at smoke size above): the loop, its folders and protocols
+    cmd = [sys.executable, "recipes/evaluate.py", "experiment=all", "size=smoke",
+           "experiment.experiments=[gaits,hardware]", f"out_dir={tmp_path}",
+           "wandb_mode=disabled"]  # fmt: skip
+    subprocess.run(cmd, cwd=ROOT, check=True, capture_output=True, text=True)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["gaits", "hardware"]
+    for name in ("gaits", "hardware"):
+        tables = json.loads((tmp_path / name / "results.json").read_text())
+        assert tables["protocol"]["experiment"] == name and tables["results"]
+        assert tables["protocol"]["size"] == "smoke"
