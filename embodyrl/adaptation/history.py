@@ -1,10 +1,11 @@
 """``HistoryWindow``: the adapter's input, a per-joint window of the last T steps' features.
 
-Built from TorchRL's ``CatFrames``: a small transform writes each step's ``[N, J, 1, 8]``
-feature frame (:func:`~embodyrl.adaptation.features.step_features`) and a ``[N, 1]`` "this
-step exists" flag, two ``CatFrames`` with constant (zero / False) padding stack the last T of
-each along the time axis, and the per-step keys are dropped again. ``CatFrames`` refills
-only the envs named by ``_reset``, so a reset env's window restarts (its mask becomes
+Built from TorchRL's ``CatFrames`` (:class:`MaskedCatFrames`, whose resets are masked writes):
+a small transform writes each step's ``[N, J, 1, 8]`` feature frame
+(:func:`~embodyrl.adaptation.features.step_features`) and a ``[N, 1]`` "this step exists"
+flag, two ``CatFrames`` with constant (zero / False) padding stack the last T of each along
+the time axis, and the per-step keys are dropped again. ``CatFrames`` refills only the envs
+named by ``_reset``, so a reset env's window restarts (its mask becomes
 ``[False, ..., False, True]``) and no other env's window moves.
 
 Output (batch [N]): ``keys.HISTORY`` [N, J, T, 8] float32, oldest step first, zeros before
@@ -21,6 +22,7 @@ from torchrl.envs import CatFrames, Compose, ExcludeTransform, Transform
 
 from embodyrl.adaptation.features import NUM_FEATURES, step_features
 from embodyrl.envs.config import Go2EnvConfig
+from embodyrl.envs.sync_free import where_rows
 from embodyrl.keys import BODY_STATE, HISTORY, HISTORY_MASK, JOINT_STATE
 
 _FRAME = "history_frame"
@@ -62,6 +64,29 @@ class StepFeatures(Transform):
         return observation_spec
 
 
+class MaskedCatFrames(CatFrames):
+    """``CatFrames`` with constant padding whose (partial) resets are masked writes: the reset
+    envs' windows restart as in ``CatFrames``, without its host reads (``_reset.all()``, bool
+    indexing), so that a sync-free env resetting with its done mask at every step (docs/gpu.md)
+    waits for nothing."""
+
+    def _call(self, next_tensordict: TensorDictBase, _reset=None) -> TensorDictBase:
+        if _reset is None or self.padding != "constant":
+            return super()._call(next_tensordict, _reset)
+        mask = _reset.reshape(next_tensordict.batch_size)
+        for in_key, out_key in zip(self.in_keys, self.out_keys, strict=True):
+            data, name = next_tensordict.get(in_key), f"_cat_buffers_{in_key}"
+            buffer = getattr(self, name)
+            if isinstance(buffer, torch.nn.parameter.UninitializedBuffer):
+                buffer = self._make_missing_buffer(data, name)
+            fresh = torch.full_like(buffer, self.padding_value)
+            last = (slice(None),) * (buffer.dim() + self.dim) + (slice(-data.size(self.dim), None),)
+            fresh[last] = data
+            buffer.copy_(where_rows(mask, fresh, buffer))
+            next_tensordict.set(out_key, buffer.clone())
+        return next_tensordict
+
+
 class HistoryWindow(Compose):
     """Per-joint history of the last ``window`` steps (see the module docstring).
 
@@ -81,8 +106,10 @@ class HistoryWindow(Compose):
             raise ValueError(f"window must be an integer >= 1, got {window!r}")
         super().__init__(
             StepFeatures(action_scale, joint_pos_scale),
-            CatFrames(window, -2, in_keys=[_FRAME], out_keys=[HISTORY], padding="constant"),
-            CatFrames(window, -1, in_keys=[_VALID], out_keys=[HISTORY_MASK], padding="constant"),
+            MaskedCatFrames(window, -2, in_keys=[_FRAME], out_keys=[HISTORY], padding="constant"),
+            MaskedCatFrames(
+                window, -1, in_keys=[_VALID], out_keys=[HISTORY_MASK], padding="constant"
+            ),
             ExcludeTransform(_FRAME, _VALID),
         )
         self.window = window

@@ -16,6 +16,7 @@ from pathlib import Path
 import pytest
 import torch
 
+from embodyrl import keys
 from embodyrl.envs import Go2Env, Go2EnvConfig
 from embodyrl.envs.config import CommandConfig
 from embodyrl.robots.go2 import build_model
@@ -62,10 +63,10 @@ def test_reset_where_resets_the_masked_worlds_only():
 
 
 def test_sync_free_steps_and_resets_read_nothing_to_the_host():
-    """Steps with partial resets every few steps (episodes of 4), the full randomisation and
-    the masked reset of TorchRL's step_and_maybe_reset: no counted call at all, for 3 steps as
-    for 9."""
-    env = make_env(4, 0, {**WARP, "episode_length": 4}, RANDOMIZATION)
+    """Steps with partial resets every few steps (episodes of 4), the full randomisation, the
+    history window and the masked reset of TorchRL's step_and_maybe_reset: no counted call at
+    all, for 3 steps as for 9."""
+    env = make_env(4, 0, {**WARP, "episode_length": 4, "history_window": 3}, RANDOMIZATION)
     action = 0.2 * torch.randn(4, 12, generator=torch.Generator().manual_seed(0))
     td = _steps(env, env.reset(), 2, action)
     counts = []
@@ -75,7 +76,10 @@ def test_sync_free_steps_and_resets_read_nothing_to_the_host():
         counts.append(dict(reads.calls))
     assert counts == [{}, {}]
     base, randomization = env.base_env, env.transform[0]
-    assert int(base.step_counter().max()) < 4  # episodes did end and restart
+    steps = base.step_counter()
+    assert int(steps.max()) < 4  # episodes did end and restart...
+    filled = td[keys.HISTORY_MASK].sum(-1)  # ...and so did their history windows
+    assert torch.equal(filled, (steps + 1).clamp(max=3)), (filled, steps)
     assert randomization.metrics()["curriculum/episodes"] >= 4  # levels moved at resets
     body = base.description()[1][:, 0] * 5.0  # trunk-mass offsets the env observes...
     torch.testing.assert_close(body, randomization.trunk_mass_offset[:, 0])  # ...are drawn
