@@ -15,7 +15,7 @@ import yaml
 
 from embodyrl.eval.paper.config import experiment_config
 from embodyrl.eval.paper.outputs import write_outputs
-from embodyrl.eval.paper.run import make_setup, run_experiment
+from embodyrl.eval.paper.run import condition_groups, make_setup, run_experiment, run_group
 from embodyrl.eval.paper.suite import planned
 from embodyrl.paths import config_dir
 
@@ -156,3 +156,25 @@ def test_all_at_smoke_size_through_the_recipe(tmp_path):
         tables = json.loads((tmp_path / name / "results.json").read_text())
         assert tables["protocol"]["experiment"] == name and tables["results"]
         assert tables["protocol"]["size"] == "smoke"
+
+
+def test_a_sweep_axis_runs_in_one_batch_with_each_points_own_trials(tmp_path):
+    sweeps = {"fr_leg": [0.1, 1.0], "trunk_mass": [5.0]}  # fr_leg's two points: one batch
+    smoke = {**spec("sweeps")["smoke"], "sweeps": sweeps, "models": ["no_adaptation"]}
+    cfg = experiment_config({**spec("sweeps"), "smoke": smoke, "band": None}, "smoke")
+    groups = condition_groups(cfg)
+    assert [[c.name for c in g] for g in groups] == [["fr_leg_0.1", "fr_leg_1"], ["trunk_mass_5"]]
+    full = condition_groups(experiment_config(spec("sweeps")))
+    assert [len(g) for g in full] == [11, 11, 13]
+    setup = make_setup(cfg)
+    lines: list[str] = []
+    results = run_experiment(setup, tmp_path, {"experiment": "sweeps"}, lines.append)
+    assert len(lines) == 2 and "fr_leg_0.1..fr_leg_1 no_adaptation" in lines[0]
+    again = run_group(setup, groups[0], "no_adaptation")  # seeded: the same batch again
+    for cond in groups[0]:
+        grouped = results[cond.name]["no_adaptation"]
+        assert len(grouped["trial_returns"]) == 2
+        assert again[cond.name]["trial_returns"] == grouped["trial_returns"]
+    assert results["fr_leg_0.1"]["no_adaptation"]["return"] != pytest.approx(
+        results["fr_leg_1"]["no_adaptation"]["return"], rel=1e-6
+    )  # each block is its own condition, not a copy of the first

@@ -1,5 +1,6 @@
-"""An experiment's trials: every (condition, model) pair on the same seeded trials, one env
-batch each, with a progress line and a partial-results file that a rerun resumes from."""
+"""An experiment's trials: every (condition, model) pair on the same seeded trials, with a
+progress line and a partial-results file that a rerun resumes from. Each condition runs in an
+env batch of its own, except a sweep axis's points, which share one (:func:`condition_groups`)."""
 
 from __future__ import annotations
 
@@ -151,16 +152,29 @@ def _convergence(kept, cond: Condition, index: int, end: torch.Tensor, dt: float
 def run_pair(setup: Setup, cond: Condition, model: str) -> dict[str, Any]:
     """One (condition, model) result: the summary, its split at the change, and the
     experiment's per-step extras (convergence for changes, trial 0's foot contacts)."""
+    return run_group(setup, [cond], model)[cond.name]
+
+
+def run_group(setup: Setup, conds: list[Condition], model: str) -> dict[str, dict[str, Any]]:
+    """``{condition: result}`` (as :func:`run_pair`) of ``model`` on ``conds`` (one command)
+    in one env batch: env ``k * trials + i`` is trial ``i`` of condition ``k``, with the same
+    nuisance draws as trial ``i`` of every other condition."""
     cfg, env_cfg = setup.cfg, setup.env_cfg_of(model)
-    env = make_condition_env(cond, cfg.trials, cfg.seed, env_cfg, setup.band)
-    index = change_index(cond, env_cfg)
+    env = make_condition_env(conds, cfg.trials, cfg.seed, env_cfg, setup.band)
+    index = change_index(conds[0], env_cfg)
     fed, keep = probe_policy_or_adaptive(setup, model, env)
     if cfg.kind == "gaits":
         env.append_transform(FootContact())
         keep = (*keep, FOOT_CONTACT)
-    per_trial = evaluate_trials(env, fed, cfg.num_steps, FailureRule(), keep=keep, split_at=index)
+    every = evaluate_trials(env, fed, cfg.num_steps, FailureRule(), keep=keep, split_at=index)
     dt = base_go2(env).dt
     env.close()
+    n = cfg.trials
+    return {c.name: _result(setup, c, model, every[k * n : (k + 1) * n], index, dt)
+            for k, c in enumerate(conds)}  # fmt: skip
+
+
+def _result(setup: Setup, cond: Condition, model: str, per_trial, index, dt) -> dict[str, Any]:
     out = summarize(per_trial, dt)
     # per-trial returns, in trial order: models compared pairwise on the same trials
     out["trial_returns"] = per_trial["return"].tolist()
@@ -175,7 +189,7 @@ def run_pair(setup: Setup, cond: Condition, model: str) -> dict[str, Any]:
         conv = _convergence(kept, cond, index, end, dt)
         if conv:
             out["convergence"] = conv
-    if cfg.kind == "gaits":
+    if setup.cfg.kind == "gaits":
         out["foot_contact_trial0"] = kept.get(FOOT_CONTACT)[0].tolist()
     return out
 
@@ -213,30 +227,45 @@ def run_experiment(
     progress: Callable[[str], None] = print,
 ) -> dict[str, dict[str, Any]]:
     """``{condition: {model: result}}`` for every pair, resuming from ``out_dir/partial.json``
-    (written after each pair); models not yet trained get ``{"status": "not trained"}``."""
+    (written after each env batch); models not yet trained get ``{"status": "not trained"}``."""
     cfg = setup.cfg
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     path = out / PARTIAL
     results = _read_partial(path, protocol)
-    conds = experiment_conditions(cfg)
-    pairs = [(c, m) for c in conds for m in cfg.models]
-    start, done_now = time.monotonic(), 0
+    groups = condition_groups(cfg)
+    work = [(g, m) for g in groups for m in cfg.models]
+    n_pairs = sum(len(g) for g, _ in work)
+    start, done_now, i = time.monotonic(), 0, 0
     with torch_threads():
-        for i, (cond, model) in enumerate(pairs, 1):
-            row = results.setdefault(cond.name, {})
-            if model in row:
+        for j, (group, model) in enumerate(work):
+            todo = [c for c in group if model not in results.get(c.name, {})]
+            i += len(group)
+            if not todo:
                 continue
             if not setup.trained(model):
-                row[model] = {"status": "not trained"}
+                new = {c.name: {"status": "not trained"} for c in todo}
             else:
-                row[model] = run_pair(setup, cond, model)
-                done_now += 1
+                new = run_group(setup, todo, model)
+                done_now += len(todo)
+            for name, result in new.items():
+                results.setdefault(name, {})[model] = result
             path.write_text(json.dumps({"protocol": protocol, "results": results}) + "\n")
             rate = (time.monotonic() - start) / max(done_now, 1)
-            left = sum(1 for c, m in pairs[i:] if m not in results.get(c.name, {}))
-            progress(_bar(i, len(pairs), f"{cond.name} {model}", rate * left))
+            left = sum(1 for g, m in work[j + 1 :] for c in g if m not in results.get(c.name, {}))
+            what = todo[0].name if len(todo) == 1 else f"{todo[0].name}..{todo[-1].name}"
+            progress(_bar(i, n_pairs, f"{what} {model}", rate * left))
     return results
+
+
+def condition_groups(cfg: ExperimentConfig) -> list[list[Condition]]:
+    """The env batches of an experiment: a sweep axis's points together (one command, so
+    one batch), every other condition alone."""
+    conds = experiment_conditions(cfg)
+    if cfg.kind != "sweeps":
+        return [[c] for c in conds]
+    names = {axis: {sweep_point(axis, v) for v in vs} for axis, vs in cfg.sweeps.items()}
+    return [[c for c in conds if c.name in names[axis]] for axis in cfg.sweeps]
 
 
 def _bar(i: int, n: int, what: str, eta_s: float, width: int = 24) -> str:
@@ -250,6 +279,8 @@ __all__ = [
     "experiment_conditions",
     "make_setup",
     "run_experiment",
+    "condition_groups",
+    "run_group",
     "run_pair",
     "sweep_point",
 ]
