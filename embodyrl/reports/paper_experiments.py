@@ -73,7 +73,7 @@ def hardware_lines(tables: Mapping[str, Any], paper: Mapping[str, Any]) -> list[
         f"heading as its cosine). The paper: {ref.get('source', 'Table q3_static')}, "
         f"{ref.get('trials', 10)} real trials per row; its 1.0 is {ref.get('scale', '-')}."
     )
-    return [note, "", *markdown_table(head, rows)]
+    return [note, "", *markdown_table(head, rows), "", *paired_lines(results)]
 
 
 def abrupt_lines(tables: Mapping[str, Any], paper: Mapping[str, Any]) -> list[str]:
@@ -101,7 +101,8 @@ def abrupt_lines(tables: Mapping[str, Any], paper: Mapping[str, Any]) -> list[st
         f"The paper: {paper.get('abrupt', {}).get('claim', 'converges within 0.4 s')}. "
         f"Targets here: median <= {med} s and p90 <= {p90} s."
     )
-    return [note, "", *markdown_table(head, rows), "", *_verdicts(tables)]
+    return [note, "", *markdown_table(head, rows), "", *_verdicts(tables),
+            *paired_lines(tables["results"])]  # fmt: skip
 
 
 def _verdicts(tables: Mapping[str, Any]) -> list[str]:
@@ -147,7 +148,8 @@ def sweeps_lines(tables: Mapping[str, Any]) -> list[str]:
 
 
 def paired_lines(results: Mapping[str, Any]) -> list[str]:
-    """Where each model is below No Adaptation, paired on the same trials, corrected."""
+    """Where each model is below No Adaptation in episode return, paired on the same trials
+    and corrected over the experiment's points (none where no per-trial returns were kept)."""
     lines = []
     for m in ("explicit", "latent", "implicit"):
         points = paired_against(results, m)
