@@ -246,3 +246,16 @@ def test_step_features_rejects_a_wrong_last_dimension_naming_both_shapes(joint, 
     shown = f"got {joint} and {body}"
     with pytest.raises(ValueError, match=re.escape(shown)):
         step_features(torch.zeros(joint), torch.zeros(body), 0.3)
+
+
+def test_step_features_stay_on_the_observations_device():
+    """The meta device (placement without data) stands in for a GPU here."""
+    td = TensorDict(
+        {
+            "joint_state": torch.zeros(2, 12, 3, device="meta"),
+            "body_state": torch.zeros(2, 9, device="meta"),
+        },
+        [2],
+    )
+    out = StepFeatures(0.3, 1.0)._call(td)
+    assert out["history_frame"].device.type == out["history_valid"].device.type == "meta"

@@ -158,3 +158,10 @@ def test_validated_terms_hold_floats_and_accept_edge_settings():
 def test_a_refused_range_or_nominal_is_named(setting, shown):
     with pytest.raises(ValueError, match=re.escape(shown)):
         make_terms({"kp_scale": setting})
+
+
+def test_fields_follow_the_device_of_the_term_values():
+    """Given only a trunk offset on the meta device (placement without data, standing in for
+    a GPU), every field, the defaulted ones included, is made there."""
+    fields = fields_from_terms({"trunk_mass_offset": torch.zeros(2, 1, device="meta")})
+    assert {k: v.device.type for k, v in fields.items()} == dict.fromkeys(fields, "meta")

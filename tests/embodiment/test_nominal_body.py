@@ -120,3 +120,9 @@ def test_the_mechanical_range_allows_1e_5_rad_of_rounding_and_no_more():
         beyond[3, side] += 2e-4 * (1 if side else -1)
         with pytest.raises(ValueError, match="FR_hip lies outside its mechanical range"):
             check_field("joint_range", beyond)
+
+
+def test_the_tensors_are_made_on_the_given_device():
+    """The meta device (placement without data) stands in for a GPU here."""
+    body = Embodiment.go2(2, friction=0.5, device="meta")
+    assert {v.device.type for v in body.values()} == {"meta"}

@@ -12,6 +12,7 @@ from embodyrl.envs.kinematics import from_roll_pitch_yaw, rotate_inverse
 from embodyrl.envs.rewards import (
     REWARD_TERMS,
     StepState,
+    active,
     check_reward_config,
     compute_rewards,
     unweighted_terms,
@@ -288,3 +289,59 @@ def test_unweighted_terms_undo_scale_dt_and_penalty_scale():
     )
     with pytest.raises(ValueError, match="feet_dance"):
         unweighted_terms({"feet_dance": torch.zeros(2)}, cfg, 0.02)
+
+
+def test_unweighted_terms_leave_positive_terms_unscaled_and_refuse_inactive_ones():
+    """air_time's scale 0.2 is positive (under 1): the penalty scale never touches it."""
+    cfg = RewardConfig()
+    assert cfg.scales["air_time"] == 0.2 and cfg.scales["heading"] == 0.0
+    weighted = {"air_time": torch.tensor([0.2 * 0.02 * 0.3])}  # one foot down after 0.8 s
+    raw = unweighted_terms(weighted, cfg, 0.02, torch.tensor([0.25]))
+    torch.testing.assert_close(raw["air_time"], torch.tensor([0.3]))
+    with pytest.raises(ValueError, match="'heading' is not an active reward term"):
+        unweighted_terms({"heading": torch.zeros(1)}, cfg, 0.02)
+
+
+def test_tracking_yaw_is_the_gap_between_commanded_and_measured_rate():
+    """0.5 rad/s asked, 0.2 turned: exp(-(0.3^2) / 0.25); turning the other way, 0.7^2."""
+    cfg = RewardConfig()
+    for turned, gap in ((0.2, 0.3), (-0.2, 0.7)):
+        state = make_state(command=[0.0, 0.0, 0.5], ang_vel=[0.0, 0.0, turned])
+        value = REWARD_TERMS["tracking_yaw"](state, cfg)
+        torch.testing.assert_close(value, torch.tensor([math.exp(-(gap**2) / 0.25)]))
+
+
+def test_pitch_roll_survives_gravity_rounded_past_unit_length():
+    """A float32 gravity z of -(1 + 2^-23) (upright) or +(1 + 2^-23) (upside down) is no NaN:
+    0 and pi^2."""
+    over = 1.0 + 2.0**-23
+    cfg = RewardConfig()
+    upright = REWARD_TERMS["pitch_roll"](make_state(projected_gravity=[0.0, 0.0, -over]), cfg)
+    flipped = REWARD_TERMS["pitch_roll"](make_state(projected_gravity=[0.0, 0.0, over]), cfg)
+    torch.testing.assert_close(upright, torch.tensor([0.0]))
+    torch.testing.assert_close(flipped, torch.tensor([math.pi**2]))
+
+
+def test_active_lists_the_terms_with_a_non_zero_scale_in_config_order():
+    cfg = RewardConfig(scales={"heading": 0.5, "torques": 0.0})
+    names = active(cfg)
+    assert "heading" in names and "tracking_yaw" in names  # 0.5 and 1.0 count
+    assert "torques" not in names and "hardware_joint_speed" not in names  # 0 does not
+    assert names == [
+        k for k in cfg.scales if k not in ("torques", "hardware_joint_speed", "heading_drift")
+    ]
+
+
+def test_the_penalty_scale_leaves_a_positive_term_under_one_alone():
+    """air_time (scale 0.2): one foot down after 0.8 s gives 0.3 x 0.2 x dt whatever the
+    penalty scale; torques (negative) is halved."""
+    state = make_state(
+        first_contact=[True, False, False, False],
+        air_time=[0.8, 0.0, 0.0, 0.0],
+        torque=joint_vector(j0=2.0),
+    )
+    cfg = RewardConfig()
+    _, terms = compute_rewards(state, cfg, 0.02, torch.tensor([0.5]))
+    torch.testing.assert_close(terms["air_time"], torch.tensor([0.3 * 0.2 * 0.02]))
+    torques = 4.0 * cfg.scales["torques"] * 0.02 * 0.5
+    torch.testing.assert_close(terms["torques"], torch.tensor([torques]))
