@@ -345,3 +345,21 @@ def test_the_penalty_scale_leaves_a_positive_term_under_one_alone():
     torch.testing.assert_close(terms["air_time"], torch.tensor([0.3 * 0.2 * 0.02]))
     torques = 4.0 * cfg.scales["torques"] * 0.02 * 0.5
     torch.testing.assert_close(terms["torques"], torch.tensor([torques]))
+
+
+def test_zero_command_terms_are_decided_per_env():
+    """Env 0 stands still (zero command) off its pose, env 1 walks with a foot down after
+    0.9 s: stand_still counts only env 0, air_time only env 1."""
+    moving, still = make_state(), make_state(command=[0.0, 0.0, 0.0])
+    state = StepState(
+        **{k: torch.cat([getattr(still, k), getattr(moving, k)]) for k in vars(moving)}
+    )
+    state.q[0] = HOME + joint_vector(j1=0.3)
+    state.q[1] = HOME + joint_vector(j1=0.6)
+    state.first_contact[:, 0] = True
+    state.air_time[:, 0] = 0.9
+    cfg = RewardConfig()
+    torch.testing.assert_close(
+        REWARD_TERMS["stand_still"](state, cfg), torch.tensor([0.09 / J, 0.0])
+    )
+    torch.testing.assert_close(REWARD_TERMS["air_time"](state, cfg), torch.tensor([0.0, 0.4]))
