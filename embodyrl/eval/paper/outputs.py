@@ -148,7 +148,8 @@ def plot_sweeps(out_dir: Path, results: Mapping, cfg: ExperimentConfig) -> list[
     for j, axis in enumerate(axes):
         xs = np.array(cfg.sweeps[axis], dtype=float)
         names = [sweep_point(axis, v) for v in cfg.sweeps[axis]]
-        for m in _models(results):
+        for k, m in enumerate(_models(results)):
+            style = {"marker": "o", "label": LABELS[m], "color": f"C{k}"}  # one colour a model
             rows = [results[n].get(m) for n in names]
             ok = [_measured(r) for r in rows]
             if not any(ok):
@@ -157,20 +158,19 @@ def plot_sweeps(out_dir: Path, results: Mapping, cfg: ExperimentConfig) -> list[
             got = [r for r, k in zip(rows, ok, strict=True) if k]
             ret = np.array([r["return"] for r in got])
             lo, hi = (np.array([r[f"return_ci_{s}"] for r in got]) for s in ("low", "high"))
-            ax[0, j].plot(x, ret, marker="o", label=LABELS[m])
-            ax[0, j].fill_between(x, lo, hi, alpha=0.2)
-            ax[1, j].plot(x, [r["time_alive_s"] for r in got], marker="o", label=LABELS[m])
+            ax[0, j].plot(x, ret, **style)
+            ax[0, j].fill_between(x, lo, hi, alpha=0.2, color=style["color"])
+            ax[1, j].plot(x, [r["time_alive_s"] for r in got], **style)
             s = [srel.get(n, {}).get(m, {}).get("s_rel") for n in names]
             if any(v is not None for v in s):
-                ax[2, j].plot(
-                    xs, [np.nan if v is None else 100 * v for v in s], marker="o", label=LABELS[m]
-                )
+                ax[2, j].plot(xs, [np.nan if v is None else 100 * v for v in s], **style)
         unit = "kg" if axis == "trunk_mass" else "joint-limit scale"
         ax[0, j].set(title=axis, ylabel="episode return")
         ax[1, j].set(ylabel="episode length (s)")
         ax[2, j].set(ylabel="S_rel (%)", xlabel=f"{axis} ({unit})")
         ax[2, j].axhline(100, color="gray", lw=0.5)
         ax[0, j].legend(fontsize=7)
+        ax[2, j].legend(fontsize=7)
     return [save_figure(fig, out_dir / "sweeps.png", f"sweeps ({cfg.trials} trials a point)")]
 
 
