@@ -170,7 +170,8 @@ def plot_sweeps(out_dir: Path, results: Mapping, cfg: ExperimentConfig) -> list[
         ax[2, j].set(ylabel="S_rel (%)", xlabel=f"{axis} ({unit})")
         ax[2, j].axhline(100, color="gray", lw=0.5)
         ax[0, j].legend(fontsize=7)
-        ax[2, j].legend(fontsize=7)
+        if ax[2, j].get_lines()[1:]:  # besides the 100 % line: points with a gap
+            ax[2, j].legend(fontsize=7)
     return [save_figure(fig, out_dir / "sweeps.png", f"sweeps ({cfg.trials} trials a point)")]
 
 
