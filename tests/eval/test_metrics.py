@@ -8,9 +8,10 @@ import math
 
 import pytest
 import torch
+from tensordict import TensorDict
 
 from embodyrl.eval.locomotion import evaluate_policy, evaluate_trials
-from embodyrl.eval.metrics import FailureRule, mean_interval, wilson_interval
+from embodyrl.eval.metrics import FailureRule, mean_interval, summarize, wilson_interval
 from tests.eval.scripted_robot import FULL_CIRCLE, ScriptedRobot, still_policy
 
 T, DT = 50, 0.02
@@ -189,3 +190,39 @@ def test_failure_rule_rejects_nonsense():
         FailureRule(-1)
     with pytest.raises(ValueError, match="joint_speed_limit='fast'"):
         FailureRule("fast")
+
+
+def test_joint_speed_percentiles_by_hand():
+    """Speeds 0, 1, ..., 99 rad/s over two trials of 50 steps (numpy's linear percentiles):
+    median 49.5, p99 98.01, max 99."""
+    n, t = 2, 50
+    floats = ("time_alive_s", "return", "distance_m", "commanded_distance_m")
+    floats += ("heading_deviation_rad", "tracking_xy", "tracking_yaw", "cmd_vx", "cmd_vy")
+    floats += ("cmd_yaw_rate", "vx", "vy", "yaw_rate")
+    per_trial = TensorDict(
+        {
+            "joint_speed": torch.arange(100.0).reshape(n, t),
+            **{
+                k: torch.zeros(n, dtype=torch.bool)
+                for k in ("failed", "fell", "overspeed", "blowup")
+            },
+            **{k: torch.ones(n) for k in floats},
+        },
+        [n],
+    )
+    r = summarize(per_trial, dt=0.02)
+    assert r["joint_speed_p50"] == pytest.approx(49.5)
+    assert r["joint_speed_p99"] == pytest.approx(98.01)
+    assert r["joint_speed_max"] == 99.0
+
+
+def test_wilson_upper_bound_of_all_successes_is_exactly_one():
+    """For 16 of 16 the formula's center + half rounds to 1 + 2^-52: clamped to a probability."""
+    assert wilson_interval(16, 16)[1] == 1.0
+
+
+@pytest.mark.parametrize("limit", [0, 0.0])
+def test_failure_rule_refuses_a_zero_limit_and_takes_any_positive_one(limit):
+    with pytest.raises(ValueError, match=r"must be a number > 0 or null"):
+        FailureRule(limit)
+    assert FailureRule(0.5).joint_speed_limit == 0.5
