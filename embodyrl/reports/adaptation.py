@@ -299,9 +299,9 @@ def _target_lines(label: str, t: Mapping[str, Any]) -> list[str]:
     ]
 
 
-def adaptation_lines(data: Mapping[str, Any]) -> list[str]:
-    """Markdown: every row of every condition, the share of the gap closed per adapter, and
-    the targets' verdicts."""
+def adaptation_lines(data: Mapping[str, Any], rows: bool = True) -> list[str]:
+    """Markdown: every row of every condition (``rows=False``: left out), the share of the gap
+    closed per adapter, and the targets' verdicts."""
     adapters = data["adapters"]
     conditions = data["conditions"]
     head = [
@@ -341,13 +341,16 @@ def adaptation_lines(data: Mapping[str, Any]) -> list[str]:
         ]
         for cond, e in conditions.items()
     ]
-    lines = [
+    detail = [
         "Oracle (true description), the adapters and No Adaptation (the canonical Go2's "
         "description) on the same trials; survival with its 95 % Wilson interval, return, "
         "distance along the command and heading deviation as mean ± 95 % CI half-width.",
         "",
         *markdown_table(head, body),
         "",
+    ]
+    lines = [
+        *(detail if rows else []),
         "### Share of the Oracle - No Adaptation gap in return closed",
         "",
         "S = (R_adapter - R_NA) / (R_Oracle - R_NA), defined where the Oracle's return interval "

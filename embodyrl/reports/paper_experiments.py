@@ -117,15 +117,19 @@ def _verdicts(tables: Mapping[str, Any]) -> list[str]:
     return lines
 
 
-def sweeps_lines(tables: Mapping[str, Any]) -> list[str]:
-    """S_rel per point per model (with the gap status), its means, and paired verdicts."""
+def sweeps_lines(tables: Mapping[str, Any], paper: Mapping[str, Any]) -> list[str]:
+    """S_rel at the points where the Oracle is above No Adaptation beyond noise, the other
+    points named, the means, and paired verdicts."""
     results, srel = tables["results"], tables.get("s_rel", {})
     models = sorted({m for by in srel.values() for m in by})
     head = ["point", "No Adaptation", "Oracle", *(f"S_rel {LABELS[m]}" for m in models)]
-    rows = []
+    rows, quiet = [], []
     for cond, by_model in results.items():
         na, oracle = by_model.get("no_adaptation"), by_model.get("oracle")
         if not (_measured(na) and _measured(oracle)):
+            continue
+        if not any((srel.get(cond, {}).get(m) or {}).get("s_rel") is not None for m in models):
+            quiet.append(cond)
             continue
         cells = []
         for m in models:
@@ -144,7 +148,14 @@ def sweeps_lines(tables: Mapping[str, Any]) -> list[str]:
                              f"{s['points']} points with a gap")  # fmt: skip
             else:
                 means.append(f"- {axis}, {LABELS[m]}: no point with a gap ({s['points']} points)")
-    return [*markdown_table(head, rows), "", *means, "", *paired_lines(results)]
+    rest = (
+        f"No gap beyond noise between the Oracle and No Adaptation (or the Oracle below) at the "
+        f"other {len(quiet)} of {len(rows) + len(quiet)} points: {', '.join(quiet)}. Every "
+        "point's returns: `artifacts/paper_eval/sweeps/table.csv`."
+    )
+    claim = paper.get("sweeps", {}).get("claim")
+    said = [f"The paper: {claim}.", ""] if claim else []
+    return [*said, *markdown_table(head, rows), "", rest, "", *means, "", *paired_lines(results)]
 
 
 def paired_lines(results: Mapping[str, Any]) -> list[str]:
@@ -167,9 +178,8 @@ def paper_experiment_lines(folder: str | Path) -> list[str]:
     folder = Path(folder)
     paper_path = folder / "paper.json"
     paper = json.loads(paper_path.read_text()) if paper_path.is_file() else {}
-    render = {"hardware": lambda t: hardware_lines(t, paper),
-              "abrupt": lambda t: abrupt_lines(t, paper), "sweeps": sweeps_lines,
-              "gaits": lambda t: []}  # fmt: skip
+    render = {"hardware": hardware_lines, "abrupt": abrupt_lines, "sweeps": sweeps_lines,
+              "gaits": lambda t, p: []}  # fmt: skip
     titles = {
         "hardware": "The paper's hardware table, replayed in simulation",
         "abrupt": "Abrupt changes at t = 5 s: identification and recovery",
@@ -185,7 +195,7 @@ def paper_experiment_lines(folder: str | Path) -> list[str]:
             lines.append("")
             continue
         tables = json.loads(path.read_text())
-        lines += [_protocol(tables), "", *render[name](tables)]
+        lines += [_protocol(tables), "", *render[name](tables, paper)]
         for png in sorted((folder / name).glob("*.png")):
             lines += ["", f"![{name}](../artifacts/paper_eval/{name}/{png.name})"]
         lines.append("")

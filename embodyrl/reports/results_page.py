@@ -98,11 +98,12 @@ def results_page(root: str | Path) -> list[str]:
     if (paper / "adaptation.json").is_file():
         lines += _section(
             "Adapters in closed loop beside the Oracle and No Adaptation",
-            adaptation_lines(_read(paper / "adaptation.json")),
+            adaptation_lines(_read(paper / "adaptation.json"), rows=False),
             "Rows: the shipped adapters and the ceiling of any explicit adapter "
             "(`Explicit_ceiling`: the base policy told the truth in exactly the columns an "
             "explicit adapter estimates, the canonical PD gains elsewhere). The paper's target "
-            "is the share of the gap closed, >= 0.8.",
+            "is the share of the gap closed, >= 0.8. Every row of every condition is in "
+            "`artifacts/paper_eval/adaptation.json`.",
         )
     lines += paper_experiment_lines(paper)
     for stem, title in (("encoders", "Encoders on the same data and budget (the paper's "

@@ -60,7 +60,7 @@ def test_abrupt_settling_against_the_targets(tmp_path):
     assert "- fr, Explicit: settling target missed" in text
 
 
-def test_sweeps_give_s_rel_or_the_gap_status_and_paired_verdicts(tmp_path):
+def test_sweeps_give_s_rel_where_there_is_a_gap_and_paired_verdicts(tmp_path):
     base = [10.0, 20.0, 30.0, 40.0]
     results = {
         "fr_leg_0.1": {"no_adaptation": row(25.0, base), "oracle": row(35.0, base),
@@ -75,6 +75,7 @@ def test_sweeps_give_s_rel_or_the_gap_status_and_paired_verdicts(tmp_path):
     write(tmp_path, "sweeps", {"results": results, "s_rel": srel, "s_rel_means": means})
     text = "\n".join(paper_experiment_lines(tmp_path))
     assert "| fr_leg_0.1 | 25.0 [24.0, 26.0] | 35.0 [34.0, 36.0] | -0.10 |" in text
-    assert "| fr_leg_1 | 25.0 [24.0, 26.0] | 25.5 [24.5, 26.5] | no gap |" in text
+    assert "| fr_leg_1 |" not in text  # no gap: named below the table, not a row
+    assert "(or the Oracle below) at the other 1 of 2 points: fr_leg_1." in text
     assert "mean S_rel -0.10 capped at 1, -0.10 uncapped, over 1 of 2 points with a gap" in text
     assert "Latent below No Adaptation (paired, 95 % over all 2 points): fr_leg_0.1" in text
