@@ -130,7 +130,10 @@ def test_loader_checks_the_latent_adapters_base_policy(tmp_path):
     good = {**adapter_state(adapter), "base_policy": {"sha256": file_sha256(POLICY)}}
     save_checkpoint(tmp_path / "good.pt", good)
     actor, states = load_adaptive_policy(POLICY, tmp_path / "good.pt")
+    assert set(states) == {"policy", "adapter"} and "actor" in states["policy"]
     assert states["adapter"]["base_policy"]["sha256"] == file_sha256(POLICY)
+    with pytest.raises(ValueError, match=r"body='mars'; allowed"):  # body reaches the builder
+        load_adaptive_policy(POLICY, tmp_path / "good.pt", body="mars")
     adapter_params = {id(p) for p in actor.module[0].module[0].parameters()}
     base = [p for p in actor.parameters() if id(p) not in adapter_params]
     assert base and not any(p.requires_grad for p in base)
