@@ -1,5 +1,5 @@
 """``load_policy``: a PPO checkpoint's actor rebuilt from its own config, read with the safe
-loader unless ``trusted=True`` is asked for, and what it refuses named."""
+loader unless ``trusted=True`` is asked for, and what it refuses named; a wrong adapter named."""
 
 from __future__ import annotations
 
@@ -11,6 +11,7 @@ import torch
 
 from embodyrl.checkpoint import CheckpointError, save_checkpoint
 from embodyrl.modules import URMAConfig, make_urma_actor
+from embodyrl.modules.adaptive_policy import make_adaptive_policy
 from embodyrl.modules.loading import load_policy
 
 SMALL = URMAConfig(latent_dim=8, mask_dim=4, core_sizes=(16,), decoder_hidden=8, critic_sizes=(16,))
@@ -50,3 +51,9 @@ def test_an_unknown_model_key_is_named_under_model(tmp_path):
     save_checkpoint(path, {"actor": actor_state(), "config": {"model": {**MODEL, "latnet": 8}}})
     with pytest.raises(ValueError, match=re.escape("in model (model.latnet=8)")):
         load_policy(path)
+
+
+@pytest.mark.parametrize("adapter", [object(), torch.nn.Linear(2, 2)])
+def test_make_adaptive_policy_names_a_wrong_adapter(adapter):
+    with pytest.raises(TypeError, match="adapter must be a TensorDictModule from make_adapter"):
+        make_adaptive_policy(make_urma_actor(SMALL), adapter)
