@@ -1,5 +1,6 @@
 """``load_policy``: a PPO checkpoint's actor rebuilt from its own config, read with the safe
-loader unless ``trusted=True`` is asked for, and what it refuses named; a wrong adapter named."""
+loader unless ``trusted=True`` is asked for, and what it refuses named; a wrong adapter
+named; the dtypes the adaptive policy's description parts give."""
 
 from __future__ import annotations
 
@@ -10,8 +11,14 @@ import pytest
 import torch
 
 from embodyrl.checkpoint import CheckpointError, save_checkpoint
+from embodyrl.envs.description import ADAPTABLE_COLUMNS, column_indices
 from embodyrl.modules import URMAConfig, make_urma_actor
-from embodyrl.modules.adaptive_policy import make_adaptive_policy
+from embodyrl.modules.adaptive_policy import (
+    CanonicalBody,
+    ExplicitDescription,
+    canonical_joint_description,
+    make_adaptive_policy,
+)
 from embodyrl.modules.loading import load_policy
 
 SMALL = URMAConfig(latent_dim=8, mask_dim=4, core_sizes=(16,), decoder_hidden=8, critic_sizes=(16,))
@@ -57,3 +64,16 @@ def test_an_unknown_model_key_is_named_under_model(tmp_path):
 def test_make_adaptive_policy_names_a_wrong_adapter(adapter):
     with pytest.raises(TypeError, match="adapter must be a TensorDictModule from make_adapter"):
         make_adaptive_policy(make_urma_actor(SMALL), adapter)
+
+
+def test_the_description_parts_keep_the_dtypes_they_meet():
+    """A float64 estimate is written into the float32 canonical description (cast), and the
+    canonical body takes the estimate's dtype."""
+    canonical = canonical_joint_description()
+    cols = list(ADAPTABLE_COLUMNS)
+    params = torch.full((2, 12, len(cols)), 0.5, dtype=torch.float64)
+    full = ExplicitDescription(canonical, cols)(params)
+    assert full.dtype == torch.float32 and full.shape == (2, 12, canonical.shape[-1])
+    assert bool((full[..., column_indices(cols)] == 0.5).all())
+    body = CanonicalBody()(torch.zeros(3, 1, dtype=torch.float64))
+    assert body.dtype == torch.float64 and body.shape == (3, 1)
