@@ -67,9 +67,11 @@ def hardware_lines(tables: Mapping[str, Any], paper: Mapping[str, Any]) -> list[
             rows.append([cond, LABELS[m], *ours, theirs])
     head = ["condition", "method", "success [95% CI]", "TTF", "distance", "deviation",
             "paper (success / TTF / distance / deviation)"]  # fmt: skip
+    rows_measured = (r for by in results.values() for r in by.values() if _measured(r))
+    trials = next((r["trials"] for r in rows_measured), "-")
     note = (
-        f"Simulation, {results and next(iter(next(iter(results.values())).values())).get('trials')}"
-        f" trials per row, normalised as the paper does (over the best row of each column; "
+        f"Simulation, {trials} trials per row, normalised as the paper does (over the best row "
+        "of each column; "
         f"heading as its cosine). The paper: {ref.get('source', 'Table q3_static')}, "
         f"{ref.get('trials', 10)} real trials per row; its 1.0 is {ref.get('scale', '-')}."
     )

@@ -24,6 +24,7 @@ from embodyrl.training import adapter_sl
 from embodyrl.training.adapter_sl import BEST, LATEST, train_adapter
 from tests.data.conftest import ROOT
 from tests.data.test_adapter_sl_training import _one_thread  # noqa: F401 (autouse: one thread)
+from tests.training.kill_run import sigkill_when
 from tests.training.test_signals import default_signals, signal_after_dead_pipe
 
 RECIPE = ROOT / "recipes" / "adapter_sl.py"
@@ -144,22 +145,13 @@ def test_sigkill_at_a_random_step_then_resume_equals_the_uninterrupted_run(tiny_
     expected = rows(straight)
     kill_after = random.Random().randrange(1, len(expected) - 1)  # rows logged before the kill
     env = {**os.environ, "OMP_NUM_THREADS": "1", "WANDB_MODE": "disabled"}
-    proc = subprocess.Popen(
+    sigkill_when(
         [sys.executable, str(RECIPE), *args, f"hydra.run.dir={split}"],
-        cwd=tmp_path,
-        env=env,
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
+        tmp_path,
+        env,
+        lambda: (split / "metrics.csv").is_file() and len(rows(split)) >= kill_after,
+        poll=0.005,
     )
-    try:
-        while proc.poll() is None and not (
-            (split / "metrics.csv").is_file() and len(rows(split)) >= kill_after
-        ):
-            time.sleep(0.005)
-        proc.send_signal(signal.SIGKILL)
-    finally:
-        proc.wait(timeout=60)
-    assert proc.returncode == -signal.SIGKILL, "the run ended before it could be killed"
     killed_at = load_checkpoint(split / LATEST)["step"]
     assert 0 < killed_at < 400, killed_at
     resumed = subprocess.run(

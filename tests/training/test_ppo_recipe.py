@@ -8,13 +8,13 @@ import os
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
 
 from embodyrl.checkpoint import load_checkpoint
 from embodyrl.training.resume import run_dir_for_resume
+from tests.training.kill_run import sigkill_when
 
 REPO = Path(__file__).resolve().parents[2]
 RECIPE = REPO / "recipes" / "ppo_urma.py"
@@ -128,22 +128,13 @@ def test_sigkill_mid_run_then_resume_equals_the_uninterrupted_run(tmp_path):
 
     split = tmp_path / "split"
     env = {**os.environ, "OMP_NUM_THREADS": "1", "WANDB_MODE": "disabled"}
-    proc = subprocess.Popen(
+    sigkill_when(
         [sys.executable, str(RECIPE), *args, f"hydra.run.dir={split}"],
-        cwd=tmp_path,
-        env=env,
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
+        tmp_path,
+        env,
+        lambda: (split / "metrics.csv").is_file() and len(rows_of(split)) >= 4,
+        poll=0.02,
     )
-    try:
-        while proc.poll() is None and not (
-            (split / "metrics.csv").is_file() and len(rows_of(split)) >= 4
-        ):
-            time.sleep(0.02)
-        proc.send_signal(signal.SIGKILL)
-    finally:
-        proc.wait(timeout=60)
-    assert proc.returncode == -signal.SIGKILL, "the run ended before it could be killed"
     latest = split / "checkpoints" / "latest.pt"
     killed_at = load_checkpoint(latest)["counters"]["iteration"]
     assert 0 < killed_at < 30
