@@ -149,7 +149,9 @@ def test_sigkill_at_a_random_step_then_resume_equals_the_uninterrupted_run(tiny_
         [sys.executable, str(RECIPE), *args, f"hydra.run.dir={split}"],
         tmp_path,
         env,
-        lambda: (split / "metrics.csv").is_file() and len(rows(split)) >= kill_after,
+        # a row is logged just before its checkpoint is saved: wait for the first checkpoint
+        # too, or a kill between the two (on a slow machine) leaves nothing to resume
+        lambda: (split / LATEST).is_file() and len(rows(split)) >= kill_after,
         poll=0.005,
     )
     killed_at = load_checkpoint(split / LATEST)["step"]

@@ -132,7 +132,7 @@ def test_sigkill_mid_run_then_resume_equals_the_uninterrupted_run(tmp_path):
         [sys.executable, str(RECIPE), *args, f"hydra.run.dir={split}"],
         tmp_path,
         env,
-        lambda: (split / "metrics.csv").is_file() and len(rows_of(split)) >= 4,
+        lambda: (split / "checkpoints" / "latest.pt").is_file() and len(rows_of(split)) >= 4,
         poll=0.02,
     )
     latest = split / "checkpoints" / "latest.pt"
