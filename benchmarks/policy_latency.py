@@ -1,9 +1,11 @@
 """Policy latency at batch 1 on one thread: the adaptive policy (history -> adapter -> URMA)
-eager and exported (torch.export), against the oracle policy (URMA told its body) eager and
-exported. Target: the adaptive policy <= 1 ms a call.
+eager, exported (torch.export) and compiled ahead of time (AOTInductor), against the oracle
+policy (URMA told its body) the same three ways. Target: the adaptive policy <= 1 ms a call.
 
 python benchmarks/policy_latency.py [--policy base_policy] [--adapter adapter_explicit]
-    [--calls 2000]
+    [--calls 2000] [--no-compile]
+
+Compiling takes about a minute for the two policies on 2 cores (``--no-compile`` skips it).
 
 Prints the median and p90 milliseconds per call of each (the four called in turn, round
 after round) and the ratios against the eager oracle policy measured in the same run (the
@@ -19,6 +21,7 @@ import time
 import torch
 
 from embodyrl import zoo
+from embodyrl.modules.compiled import compile_mean_action
 from embodyrl.modules.export import MeanAction, example_inputs, export_mean_action
 
 TARGET_MS = 1.0
@@ -47,6 +50,7 @@ def main(argv: list[str] | None = None) -> dict[str, tuple[float, float]]:
     parser.add_argument("--policy", default="base_policy")
     parser.add_argument("--adapter", default="adapter_explicit")
     parser.add_argument("--calls", type=int, default=2000)
+    parser.add_argument("--no-compile", action="store_true", help="skip AOTInductor")
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
     adaptive, _ = zoo.load_adaptive_policy(args.policy, args.adapter)
@@ -55,15 +59,20 @@ def main(argv: list[str] | None = None) -> dict[str, tuple[float, float]]:
     for name, actor in (("oracle", oracle.eval()), ("adaptive", adaptive.eval())):
         fns[f"{name} eager"] = MeanAction(actor).eval()
         fns[f"{name} exported"] = export_mean_action(actor).module()
+        if not args.no_compile:
+            start = time.perf_counter()
+            fns[f"{name} compiled"] = compile_mean_action(actor)
+            print(f"{name}: compiled in {time.perf_counter() - start:.0f} s", flush=True)
         x = example_inputs(actor, 1)
-        inputs[f"{name} eager"] = inputs[f"{name} exported"] = x
+        for way in ("eager", "exported", "compiled"):
+            inputs[f"{name} {way}"] = x
     rows = latencies_ms(fns, inputs, args.calls)
     base = rows["oracle eager"][0]
     print(f"batch 1, 1 thread, {args.calls} calls; load average {os.getloadavg()[0]:.2f}")
     print(f"{'policy':>18} {'median ms':>10} {'p90 ms':>8} {'/ oracle eager':>15}")
     for name, (med, p90) in rows.items():
         print(f"{name:>18} {med:10.3f} {p90:8.3f} {med / base:15.2f}")
-    best = min(rows["adaptive eager"][0], rows["adaptive exported"][0])
+    best = min(med for name, (med, _) in rows.items() if name.startswith("adaptive"))
     verdict = "met" if best <= TARGET_MS else "NOT met"
     print(f"adaptive policy target <= {TARGET_MS} ms: {verdict} ({best:.3f} ms)")
     return rows

@@ -6,7 +6,9 @@ python recipes/export_program.py <policy.pt> <adapter.pt> <out dir>          # f
 
 Writes ``<out>/<name>.pt2`` (reload: ``embodyrl.modules.export.load_exported``) and
 ``<out>/<name>.json``: the input keys in call order with their shapes, the source files'
-sha256 and the largest difference from the eager policy (refused above 1e-5).
+sha256 and the largest difference from the eager policy (refused above 1e-5). ``--compile``
+also writes ``<out>/<name>_aoti.pt2``, the same policy compiled ahead of time for this CPU
+(AOTInductor: about 4x faster at batch 1; needs g++; see ``embodyrl.modules.compiled``).
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ import torch
 
 from embodyrl.io import file_sha256
 from embodyrl.modules.adaptive_policy import load_adaptive_policy
+from embodyrl.modules.compiled import compile_mean_action
 from embodyrl.modules.export import write_export
 from embodyrl.modules.loading import load_policy
 from embodyrl.zoo import resolve
@@ -29,6 +32,7 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("policy", help="a zoo name (base_policy) or a policy checkpoint")
     parser.add_argument("adapter", help="a zoo name (adapter_explicit), a checkpoint, or none")
     parser.add_argument("out", type=Path, help="the folder the program goes to")
+    parser.add_argument("--compile", action="store_true", help="also an AOTInductor package")
     args = parser.parse_args(argv)
     torch.set_num_threads(1)  # tracing needs no threads; the machine may be shared
     policy_file = resolve(args.policy, kind="policy")
@@ -42,6 +46,9 @@ def main(argv: list[str] | None = None) -> dict:
         actor, _ = load_adaptive_policy(policy_file, adapter_file)
         name = "adaptive_policy"
     info = {**write_export(actor.eval(), args.out / f"{name}.pt2"), "sources": sources}
+    if args.compile:
+        compile_mean_action(actor, package_path=args.out / f"{name}_aoti.pt2")
+        info["compiled"] = str(args.out / f"{name}_aoti.pt2")
     (args.out / f"{name}.json").write_text(json.dumps(info, indent=2) + "\n")
     print(json.dumps(info, indent=2))
     return info

@@ -56,8 +56,10 @@ def test_a_call_with_missing_inputs_is_refused(adaptive):
 
 
 def test_the_recipe_exports_the_oracle_policy_by_name(tmp_path):
-    info = export_recipe(["base_policy", "none", str(tmp_path)])
+    info = export_recipe(["base_policy", "none", str(tmp_path), "--compile"])
     assert (tmp_path / "oracle_policy.pt2").is_file()
+    assert info["compiled"] == str(tmp_path / "oracle_policy_aoti.pt2")
+    assert (tmp_path / "oracle_policy_aoti.pt2").stat().st_size > 0
     assert json.loads((tmp_path / "oracle_policy.json").read_text())["sources"]["policy"]["sha256"]
     assert info["max_abs_diff"] <= 1e-5
     assert info["inputs"][0]["key"] == ["embodiment", "joint_description"]
