@@ -4,7 +4,7 @@ Both sides step the same per-env models with the same substeps and thread pool, 
 side replays exactly the states and controls the env produced (same contacts, same cost); the ratio
 (env / bare) is what the env costs over the physics limit. Target: ratio >= 0.7 at N = 1024.
 
-    python benchmarks/env_throughput.py [--num-envs 1024 4096] [--steps 100]
+    python benchmarks/env_throughput.py [--num-envs 1024 4096] [--steps 100] [--out FILE]
 
 With ``--backend warp`` it measures ``Go2Env`` on MuJoCo Warp against ``Go2Env`` on the C
 engine at the same N in the same run (ratio warp / cpu), and the Warp env against its bare
@@ -16,11 +16,13 @@ backend (ratio env / bare). On Warp's CPU device (single-threaded) use small N:
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 
 import torch
 
 from embodyrl.envs import Go2Env, Go2EnvConfig
+from embodyrl.reports.benchmarks import target, write_record
 from embodyrl.robots.go2 import constants as go2
 
 
@@ -86,6 +88,7 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--backend", choices=["mujoco_cpu", "warp"], default="mujoco_cpu")
     parser.add_argument("--warp-device", default="cuda", help="cpu | cuda | cuda:K")
+    parser.add_argument("--out", default=None, help="also write the result file here (C engine)")
     args = parser.parse_args()
     torch.set_num_threads(1)  # the physics threads own the cores; torch ops here are tiny
     if args.backend == "warp":
@@ -95,6 +98,7 @@ def main() -> None:
         return
     args.num_envs = args.num_envs or [1024, 4096]
     print(f"{'N':>6} {'env steps/s':>12} {'bare steps/s':>13} {'ratio':>6}")
+    rows = []
     for n in args.num_envs:
         env = Go2Env(num_envs=n, seed=0)
         # Interleave the two so both see the same machine noise; keep the best of each.
@@ -104,6 +108,13 @@ def main() -> None:
             env_best = max(env_best, env_rate)
             bare_best = max(bare_best, bare_steps_per_s(env, calls))
         print(f"{n:>6} {env_best:>12.0f} {bare_best:>13.0f} {env_best / bare_best:>6.2f}")
+        rows.append({"N": n, "env steps/s": env_best, "bare steps/s": bare_best,
+                     "env / bare": env_best / bare_best})  # fmt: skip
+    if args.out:
+        command = " ".join(["python benchmarks/env_throughput.py", *sys.argv[1:]])
+        checks = [target(f"env / bare >= 0.95 at N = {r['N']}", r["env / bare"],
+                         r["env / bare"] >= 0.95) for r in rows]  # fmt: skip
+        print(f"wrote {write_record(args.out, 'env_throughput', command, rows, checks)}")
 
 
 if __name__ == "__main__":

@@ -3,7 +3,7 @@ eager, exported (torch.export) and compiled ahead of time (AOTInductor), against
 policy (URMA told its body) the same three ways. Target: the adaptive policy <= 1 ms a call.
 
 python benchmarks/policy_latency.py [--policy base_policy] [--adapter adapter_explicit]
-    [--calls 2000] [--no-compile]
+    [--calls 2000] [--no-compile] [--out FILE]
 
 Compiling takes about a minute for the two policies on 2 cores (``--no-compile`` skips it).
 
@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import sys
 import time
 
 import torch
@@ -23,6 +24,7 @@ import torch
 from embodyrl import zoo
 from embodyrl.modules.compiled import compile_mean_action
 from embodyrl.modules.export import MeanAction, example_inputs, export_mean_action
+from embodyrl.reports.benchmarks import target, write_record
 
 TARGET_MS = 1.0
 
@@ -51,6 +53,7 @@ def main(argv: list[str] | None = None) -> dict[str, tuple[float, float]]:
     parser.add_argument("--adapter", default="adapter_explicit")
     parser.add_argument("--calls", type=int, default=2000)
     parser.add_argument("--no-compile", action="store_true", help="skip AOTInductor")
+    parser.add_argument("--out", default=None, help="also write the result file here")
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
     adaptive, _ = zoo.load_adaptive_policy(args.policy, args.adapter)
@@ -75,6 +78,13 @@ def main(argv: list[str] | None = None) -> dict[str, tuple[float, float]]:
     best = min(med for name, (med, _) in rows.items() if name.startswith("adaptive"))
     verdict = "met" if best <= TARGET_MS else "NOT met"
     print(f"adaptive policy target <= {TARGET_MS} ms: {verdict} ({best:.3f} ms)")
+    if args.out:
+        table = [{"policy": name, "median ms": med, "p90 ms": p90, "/ oracle eager": med / base}
+                 for name, (med, p90) in rows.items()]  # fmt: skip
+        check = target(f"adaptive policy <= {TARGET_MS} ms", best, best <= TARGET_MS)
+        command = " ".join(["python benchmarks/policy_latency.py", *sys.argv[1:]])
+        note = f"batch 1, 1 thread, {args.calls} calls"
+        print(f"wrote {write_record(args.out, 'policy_latency', command, table, [check], note)}")
     return rows
 
 

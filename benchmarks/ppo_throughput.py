@@ -1,7 +1,7 @@
 """PPO throughput: env-only frames/s, end-to-end PPO frames/s (collect + learn), their ratio,
 and the learner step time with and without bfloat16 autocast, all measured in one run.
 
-    python benchmarks/ppo_throughput.py [--iterations 3] [overrides ...]
+    python benchmarks/ppo_throughput.py [--iterations 3] [--out FILE] [overrides ...]
 
 Overrides use the recipe's Hydra syntax (e.g. ``num_envs=512 ppo.epochs=3``), so the numbers
 describe exactly the configuration the recipe trains with; the default is ``preset=nominal``,
@@ -16,6 +16,7 @@ run and adds the ratios warp / cpu (on Warp's CPU device only at small ``num_env
 from __future__ import annotations
 
 import argparse
+import sys
 import tempfile
 import time
 from dataclasses import dataclass
@@ -23,6 +24,7 @@ from dataclasses import dataclass
 import torch
 from hydra import compose, initialize_config_dir
 
+from embodyrl.reports.benchmarks import target, write_record
 from embodyrl.training.ppo import PPOTrainer
 
 CONFIG_DIR = __file__.rsplit("/benchmarks/", 1)[0] + "/configs"
@@ -74,6 +76,7 @@ def main() -> None:
     parser.add_argument("--iterations", type=int, default=3)
     parser.add_argument("--backend", choices=["mujoco_cpu", "warp"], default="mujoco_cpu")
     parser.add_argument("--warp-device", default="cuda", help="cpu | cuda | cuda:K")
+    parser.add_argument("--out", default=None, help="also write the result file here")
     parser.add_argument("overrides", nargs="*")
     args = parser.parse_args()
     overrides = ["preset=nominal", "logging.wandb_mode=disabled", "eval.every=0", *args.overrides]
@@ -85,7 +88,15 @@ def main() -> None:
         for name, rate in gpu.rates.items():
             print(f"{name} warp / cpu: {rate / cpu.rates[name]:.2f}")
         return
-    print(measure(overrides, args.iterations).text)
+    result = measure(overrides, args.iterations)
+    print(result.text)
+    if args.out:
+        ratio = result.rates["PPO end-to-end frames/s"] / result.rates["env-only frames/s"]
+        rows = [{"rate": name, "frames/s": rate} for name, rate in result.rates.items()]
+        command = " ".join(["python benchmarks/ppo_throughput.py", *sys.argv[1:]])
+        check = target("PPO end-to-end / env-only >= 0.5", ratio, ratio >= 0.5)
+        note = result.text.splitlines()[0]
+        print(f"wrote {write_record(args.out, 'ppo_throughput', command, rows, [check], note)}")
 
 
 @dataclass
@@ -96,8 +107,9 @@ class Measured:
     rates: dict[str, float]
 
 
-def measure(overrides: list[str], iterations: int) -> Measured:
-    """Every number of the module docstring for the recipe config with ``overrides``."""
+def measure(overrides: list[str], iterations: int, bf16: bool = True) -> Measured:
+    """Every number of the module docstring for the recipe config with ``overrides``
+    (``bf16=False``: without the bfloat16 learner step, slow where the CPU lacks it)."""
     with initialize_config_dir(CONFIG_DIR, version_base="1.3"):
         cfg = compose("ppo_urma", overrides=overrides)
     with tempfile.TemporaryDirectory() as run_dir:
@@ -107,7 +119,7 @@ def measure(overrides: list[str], iterations: int) -> Measured:
         with torch.no_grad():
             batch = trainer.env.rollout(cfg.steps_per_env, trainer.actor, break_when_any_done=False)
         fp32_s = learner_step_s(trainer, batch, bf16=False)
-        bf16_s = learner_step_s(trainer, batch, bf16=True)
+        bf16_s = learner_step_s(trainer, batch, bf16=True) if bf16 else float("nan")
         trainer.logger.close()
     frames = cfg.num_envs * cfg.steps_per_env
     lines = [
@@ -123,7 +135,12 @@ def measure(overrides: list[str], iterations: int) -> Measured:
         f"learner step ({frames} frames): float32 {fp32_s:.2f} s, bf16 autocast {bf16_s:.2f} s, "
         f"bf16 speed-up {fp32_s / bf16_s:.2f}x",
     ]
-    rates = {"env-only frames/s": env_fps, "PPO end-to-end frames/s": e2e_fps}
+    rates = {
+        "env-only frames/s": env_fps,
+        "collect frames/s": collect_fps,
+        "learn frames/s": frames / learn_s,
+        "PPO end-to-end frames/s": e2e_fps,
+    }
     return Measured("\n".join(lines), rates)
 
 

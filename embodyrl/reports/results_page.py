@@ -1,5 +1,6 @@
 """docs/results.md and the README's headline table, generated from committed result files only:
-the shipped models' ``eval.json`` and the paper-evaluation folder (``artifacts/paper_eval``).
+the shipped models' ``eval.json``, the paper-evaluation folder (``artifacts/paper_eval``) and
+the benchmark runs kept (``artifacts/benchmarks``).
 
 Nothing here is typed by hand: ``python recipes/render_results.py`` rewrites the page and the
 README section between ``<!-- BEGIN GENERATED: headline -->`` markers.
@@ -14,6 +15,7 @@ from typing import Any
 
 from embodyrl.reports.adaptation import adaptation_lines
 from embodyrl.reports.adapter_sweep import sweep_lines
+from embodyrl.reports.benchmarks import benchmark_lines
 from embodyrl.reports.identifiability import identifiability_lines
 from embodyrl.reports.paper_experiments import paper_experiment_lines
 from embodyrl.reports.tables import (
@@ -86,7 +88,8 @@ def results_page(root: str | Path) -> list[str]:
         "evaluation band, the 15 rad/s failure rule, Wilson intervals) is defined in "
         "[evaluation.md](evaluation.md); what the studies behind these numbers taught is in "
         "[findings.md](findings.md). Speed is measured by `benchmarks/*.py` as ratios against "
-        "a baseline in the same run (none is committed: the machines differ).",
+        "a baseline in the same run; the runs kept are in `artifacts/benchmarks/` (last "
+        "section).",
         "",
         *_section("Shipped models", headline_lines(root, "../artifacts")),
     ]
@@ -122,4 +125,4 @@ def results_page(root: str | Path) -> list[str]:
         [*comparison_table(nominal["results"]), "", *criteria_lines(nominal.get("criteria", {}))],
         protocol_line(nominal.get("protocol")),
     )
-    return lines
+    return lines + benchmark_lines(root / "benchmarks")

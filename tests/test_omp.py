@@ -1,0 +1,44 @@
+"""``import embodyrl`` makes torch's OpenMP threads sleep between parallel regions: it sets
+OMP_WAIT_POLICY=PASSIVE only where it is unset and torch is not loaded yet."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+
+from embodyrl.omp import DEFAULT_WAIT_POLICY, choose_wait_policy
+
+
+def test_unset_and_before_torch_it_chooses_passive():
+    environ: dict[str, str] = {}
+    assert choose_wait_policy(environ, modules={"numpy"}) == "PASSIVE" == DEFAULT_WAIT_POLICY
+    assert environ == {"OMP_WAIT_POLICY": "PASSIVE"}
+
+
+def test_a_policy_the_user_set_is_kept():
+    environ = {"OMP_WAIT_POLICY": "ACTIVE"}
+    assert choose_wait_policy(environ, modules=set()) is None
+    assert environ == {"OMP_WAIT_POLICY": "ACTIVE"}
+
+
+def test_after_torch_is_loaded_it_sets_nothing():
+    environ: dict[str, str] = {}
+    assert choose_wait_policy(environ, modules={"torch"}) is None
+    assert environ == {}
+
+
+def policy_seen_by_a_fresh_process(code: str, **extra: str) -> str:
+    env = {k: v for k, v in os.environ.items() if k != "OMP_WAIT_POLICY"} | extra
+    out = subprocess.run(
+        [sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True
+    )
+    return out.stdout.strip()
+
+
+def test_import_embodyrl_sets_it_in_a_fresh_process_and_keeps_the_users():
+    show = "import os; print(os.environ.get('OMP_WAIT_POLICY'))"
+    assert policy_seen_by_a_fresh_process(f"import embodyrl; {show}") == "PASSIVE"
+    assert policy_seen_by_a_fresh_process(f"import torch, embodyrl; {show}") == "None"
+    seen = policy_seen_by_a_fresh_process(f"import embodyrl; {show}", OMP_WAIT_POLICY="ACTIVE")
+    assert seen == "ACTIVE"
