@@ -10,6 +10,10 @@ PNG of :func:`embodyrl.reports.adapter_sweep.plot_sweep` beside it and the table
 
 from __future__ import annotations
 
+# isort: off
+import embodyrl  # noqa: F401  first: sets the OpenMP wait policy before torch loads (embodyrl/omp.py)
+# isort: on
+
 from pathlib import Path
 
 import hydra

@@ -10,6 +10,10 @@ Rerun the same command to continue after Ctrl-C or a kill: finished trajectories
 
 from __future__ import annotations
 
+# isort: off
+import embodyrl  # noqa: F401  first: sets the OpenMP wait policy before torch loads (embodyrl/omp.py)
+# isort: on
+
 import sys
 
 import hydra

@@ -13,6 +13,10 @@ also writes ``<out>/<name>_aoti.pt2``, the same policy compiled ahead of time fo
 
 from __future__ import annotations
 
+# isort: off
+import embodyrl  # noqa: F401  first: sets the OpenMP wait policy before torch loads (embodyrl/omp.py)
+# isort: on
+
 import argparse
 import json
 from pathlib import Path

@@ -3,9 +3,11 @@ OMP_WAIT_POLICY=PASSIVE only where it is unset and torch is not loaded yet."""
 
 from __future__ import annotations
 
+import ast
 import os
 import subprocess
 import sys
+from pathlib import Path
 
 from embodyrl.omp import DEFAULT_WAIT_POLICY, choose_wait_policy
 
@@ -42,3 +44,23 @@ def test_import_embodyrl_sets_it_in_a_fresh_process_and_keeps_the_users():
     assert policy_seen_by_a_fresh_process(f"import torch, embodyrl; {show}") == "None"
     seen = policy_seen_by_a_fresh_process(f"import embodyrl; {show}", OMP_WAIT_POLICY="ACTIVE")
     assert seen == "ACTIVE"
+
+
+def first_import_line(tree, roots: set[str]) -> float:
+    """The line of the first top-level import of a module under one of ``roots``."""
+    for node in tree.body:
+        names = [a.name for a in node.names] if isinstance(node, ast.Import) else []
+        if isinstance(node, ast.ImportFrom) and node.module:
+            names = [node.module]
+        if any(n.split(".")[0] in roots for n in names):
+            return node.lineno
+    return float("inf")
+
+
+def test_every_recipe_imports_embodyrl_before_torch():
+    recipes = sorted((Path(__file__).resolve().parents[1] / "recipes").glob("*.py"))
+    assert recipes
+    for recipe in recipes:
+        tree = ast.parse(recipe.read_text())
+        torch_line = first_import_line(tree, {"torch", "tensordict", "torchrl"})
+        assert first_import_line(tree, {"embodyrl"}) < torch_line, recipe.name
