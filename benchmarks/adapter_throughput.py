@@ -12,6 +12,10 @@ python benchmarks/adapter_throughput.py [--num-envs 144 --steps 200 --batch 1024
 
 from __future__ import annotations
 
+# isort: off
+import embodyrl  # noqa: F401  first: sets the OpenMP wait policy before torch loads (embodyrl/omp.py)
+# isort: on
+
 import argparse
 import tempfile
 import time

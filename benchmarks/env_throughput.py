@@ -15,6 +15,10 @@ backend (ratio env / bare). On Warp's CPU device (single-threaded) use small N:
 
 from __future__ import annotations
 
+# isort: off
+import embodyrl  # noqa: F401  first: sets the OpenMP wait policy before torch loads (embodyrl/omp.py)
+# isort: on
+
 import argparse
 import sys
 import time

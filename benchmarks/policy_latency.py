@@ -14,6 +14,10 @@ machine's load moves the milliseconds, much less the ratios); report ``uptime`` 
 
 from __future__ import annotations
 
+# isort: off
+import embodyrl  # noqa: F401  first: sets the OpenMP wait policy before torch loads (embodyrl/omp.py)
+# isort: on
+
 import argparse
 import os
 import sys

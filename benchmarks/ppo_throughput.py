@@ -15,6 +15,10 @@ run and adds the ratios warp / cpu (on Warp's CPU device only at small ``num_env
 
 from __future__ import annotations
 
+# isort: off
+import embodyrl  # noqa: F401  first: sets the OpenMP wait policy before torch loads (embodyrl/omp.py)
+# isort: on
+
 import argparse
 import sys
 import tempfile

@@ -11,6 +11,10 @@ it where the tests cannot, e.g. on a GPU:
 
 from __future__ import annotations
 
+# isort: off
+import embodyrl  # noqa: F401  first: sets the OpenMP wait policy before torch loads (embodyrl/omp.py)
+# isort: on
+
 import argparse
 import json
 import math

@@ -57,10 +57,11 @@ def first_import_line(tree, roots: set[str]) -> float:
     return float("inf")
 
 
-def test_every_recipe_imports_embodyrl_before_torch():
-    recipes = sorted((Path(__file__).resolve().parents[1] / "recipes").glob("*.py"))
-    assert recipes
-    for recipe in recipes:
+def test_every_recipe_and_benchmark_imports_embodyrl_before_torch():
+    root = Path(__file__).resolve().parents[1]
+    scripts = sorted([*(root / "recipes").glob("*.py"), *(root / "benchmarks").glob("*.py")])
+    assert len(scripts) > 10
+    for recipe in scripts:
         tree = ast.parse(recipe.read_text())
         torch_line = first_import_line(tree, {"torch", "tensordict", "torchrl"})
         assert first_import_line(tree, {"embodyrl"}) < torch_line, recipe.name
