@@ -50,7 +50,10 @@ def test_a_second_collection_into_a_held_folder_is_refused_naming_the_holder(hol
     from embodyrl.locks import FolderLockedError
 
     folder, proc = holder
-    with pytest.raises(FolderLockedError, match=rf"in use by another process \(PID {proc.pid},"):
+    held = (
+        rf"^dataset folder {re.escape(str(folder))} is in use by another process \(PID {proc.pid},"
+    )
+    with pytest.raises(FolderLockedError, match=held):
         Collection(tiny_config(folder, env=TINY_ENV)).run()
     assert not (folder / CARD).exists() and not (folder / "train").exists()  # nothing written
 

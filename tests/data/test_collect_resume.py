@@ -3,6 +3,7 @@
 
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -87,3 +88,29 @@ def test_rerun_with_other_settings_is_refused(tiny_dataset):
         Collection(tiny_config(tiny_dataset, steps=30, env=TINY_ENV))
     with pytest.raises(ValueError, match="needs adapter="):
         tiny_config(tiny_dataset, policy="adaptive")
+
+
+class DeadPipe:
+    """A stderr whose reader has gone: every write raises."""
+
+    def write(self, text):
+        raise BrokenPipeError(32, "Broken pipe")
+
+    def flush(self):
+        raise BrokenPipeError(32, "Broken pipe")
+
+
+def test_a_rerun_of_a_finished_collection_changes_nothing(tiny_dataset, tmp_path, capsys,
+                                                         monkeypatch):  # fmt: skip
+    root = tmp_path / "copy"
+    shutil.copytree(tiny_dataset, root)
+    before = json.loads((root / "card.json").read_text())
+    card = Collection(tiny_config(root, env=TINY_ENV)).run()
+    assert card["counts"] == before["counts"] and card["data_sha256"] == before["data_sha256"]
+    assert card["collect_seconds"] == before["collect_seconds"]  # no chunk ran: no time added
+    assert set(before["commits"]) <= set(card["commits"])
+    err = capsys.readouterr().err
+    assert "| 10/10 [" in err and "| 0/10 [" not in err  # the bar starts at the finished count
+    assert "traj/s]" in err
+    monkeypatch.setattr(sys, "stderr", DeadPipe())  # the bar goes quiet, the run goes on
+    assert Collection(tiny_config(root, env=TINY_ENV)).run()["counts"] == before["counts"]

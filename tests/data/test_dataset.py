@@ -1,6 +1,7 @@
 """The on-disk dataset: round trip, train/val disjoint by trajectory, windows cut at sampling
 time equal the online HistoryWindow, labels are the truth, errors name the problem."""
 
+import hashlib
 import json
 import shutil
 
@@ -11,9 +12,12 @@ from tensordict import TensorDict
 from embodyrl.adaptation import FEATURE_NAMES, HistoryWindow
 from embodyrl.data.dataset import (
     CARD,
+    PROGRESS,
+    ROW_KEYS,
     STORED_COLUMNS,
     DatasetStorage,
     EmbodimentDataset,
+    data_sha256,
     row_shapes,
     write_json,
 )
@@ -135,7 +139,10 @@ def test_select_columns_serves_the_named_columns_in_order(tmp_path):
     order = list(ESTIMABLE_COLUMNS)
     torch.testing.assert_close(got[..., 0], stored[..., order.index("kd")])
     torch.testing.assert_close(got[..., 1], stored[..., order.index("nominal")])
-    with pytest.raises(ValueError, match=r"\['speed'\] unknown"):
+    assert train.columns == ("kd", "nominal")
+    with pytest.raises(
+        ValueError, match=r"^columns=\['speed'\]: need distinct .*\['speed'\] unknown"
+    ):
         train.select_columns(["speed"])
 
 
@@ -158,3 +165,157 @@ def test_a_card_that_misnames_the_stored_columns_is_refused(tmp_path):
     _storage(tmp_path, 3, 4, columns=ADAPTABLE_COLUMNS).write([0, 1, 2], rows)
     with pytest.raises(ValueError, match="joint_params has 6 columns but its card names 4"):
         EmbodimentDataset(tmp_path, "train")
+
+
+def _numbered_rows(ids, steps, step_counts):
+    """Random rows of trajectories ``ids`` whose features name their place: 1000 (k + 1) + 10 t
+    + joint + feature / 10 for the k-th of them, with the given ``step_count`` per trajectory."""
+    trajs = len(ids)
+    rows = _random_rows(trajs, steps)
+    rows["traj"] = torch.tensor(ids)[:, None].expand(trajs, steps).clone()
+    k, t, j, f = torch.meshgrid(*(torch.arange(n) for n in (trajs, steps, 12, 8)), indexing="ij")
+    rows["features"] = (1000 * (k + 1) + 10 * t + j + f / 10).float()
+    rows["step_count"] = torch.tensor(step_counts)
+    return rows
+
+
+def test_windows_by_hand_zero_the_steps_before_each_reset(tmp_path):
+    # train holds trajectories 0 and 2 (rows 0-5, 6-11); trajectory 0 resets at its step 3
+    rows = _numbered_rows(
+        [0, 1, 2], 6, [[0, 1, 2, 0, 1, 2], [0, 1, 2, 3, 4, 5], [0, 1, 2, 3, 4, 5]]
+    )
+    _storage(tmp_path, 3, 6).write([0, 1, 2], rows)
+    train = EmbodimentDataset(tmp_path, "train")
+    ends = torch.tensor([2, 3, 5, 6, 11])
+    cut = train.windows(ends, 4)
+    # the steps each window holds, oldest first (None: before the episode's reset, zeros)
+    held = [
+        (0, [None, 0, 1, 2]),
+        (0, [None, None, None, 3]),
+        (0, [None, 3, 4, 5]),
+        (2, [None, None, None, 0]),
+        (2, [2, 3, 4, 5]),
+    ]
+    assert cut[HISTORY].shape == (5, 12, 4, 8)
+    for b, (k, steps) in enumerate(held):
+        assert cut[HISTORY_MASK][b].tolist() == [s is not None for s in steps]
+        for i, s in enumerate(steps):
+            expected = torch.zeros(12, 8) if s is None else rows["features"][k, s]
+            assert torch.equal(cut[HISTORY][b, :, i], expected), (b, i)
+    # the end rows' own targets and grid values, and no per-row features or step counts
+    served = {"traj", "joint_params", "body_description", "joint_latent", "joint_limit_scale",
+              "trunk_mass_offset", HISTORY, HISTORY_MASK}  # fmt: skip
+    assert set(cut.keys()) == served
+    assert cut["traj"].tolist() == [0, 0, 0, 2, 2]
+    for b, (k, t) in enumerate([(0, 2), (0, 3), (0, 5), (2, 0), (2, 5)]):
+        for key in ("joint_params", "joint_latent", "body_description", "trunk_mass_offset"):
+            assert torch.equal(cut[key][b], rows[key][k, t]), (key, b)
+
+
+def test_a_window_never_reaches_into_the_trajectory_before(tmp_path):
+    """Even when a trajectory's step count says its episode began earlier, the frames before
+    the trajectory's first row repeat that row (rows of one trajectory are contiguous)."""
+    rows = _numbered_rows([0, 1, 2], 4, [[0, 1, 2, 3], [0, 1, 2, 3], [5, 6, 7, 8]])
+    _storage(tmp_path, 3, 4).write([0, 1, 2], rows)
+    cut = EmbodimentDataset(tmp_path, "train").windows(torch.tensor([4, 5]), 3)  # trajectory 2
+    assert cut[HISTORY_MASK].all()
+    first, second = rows["features"][2, 0], rows["features"][2, 1]
+    for i, frame in enumerate([first, first, first]):
+        assert torch.equal(cut[HISTORY][0, :, i], frame), i
+    for i, frame in enumerate([first, first, second]):
+        assert torch.equal(cut[HISTORY][1, :, i], frame), i
+
+
+def test_relabelled_latents_come_from_all_stored_columns_even_when_fewer_are_served(tmp_path):
+    rows = _random_rows(3, 4)
+    _storage(tmp_path, 3, 4).write([0, 1, 2], rows)
+    train = EmbodimentDataset(tmp_path, "train")
+    seen = []
+
+    def labeller(params, columns):  # a latent of 2: the nominal and twice the kd column
+        seen.append((params.shape, tuple(columns)))
+        return torch.stack([params[..., columns.index("nominal")],
+                            2 * params[..., columns.index("kd")]], dim=-1)  # fmt: skip
+
+    train.select_columns(["kd"])
+    assert train.columns == ("kd",)
+    train.relabel_latents(labeller)
+    got = train.windows(torch.tensor([0, 3]), 1)
+    stored = rows["joint_params"][0, [0, 3]]
+    order = list(STORED_COLUMNS)
+    assert seen == [((2, 12, len(order)), tuple(order))]
+    nominal, kd = stored[..., order.index("nominal")], stored[..., order.index("kd")]
+    assert torch.equal(got["joint_latent"], torch.stack([nominal, 2 * kd], dim=-1))
+    assert torch.equal(got["joint_params"], kd[..., None])
+    train.relabel_latents(None)  # the stored latent again
+    assert torch.equal(train.windows(torch.tensor([0, 3]), 1)["joint_latent"],
+                       rows["joint_latent"][0, [0, 3]])  # fmt: skip
+
+
+def test_sample_draws_finished_rows_uniformly_and_repeatably(tmp_path):
+    storage = _storage(tmp_path, 4, 5)  # train: trajectories 0, 2, 3; only 3 finished
+    storage.write([3], _numbered_rows([3], 5, [[0, 1, 2, 3, 4]]))
+    train = EmbodimentDataset(tmp_path, "train")
+    first = train.sample(2000, 2, torch.Generator().manual_seed(1))
+    again = train.sample(2000, 2, torch.Generator().manual_seed(1))
+    other = train.sample(2000, 2, torch.Generator().manual_seed(2))
+    assert first[HISTORY].shape == (2000, 12, 2, 8)
+    assert torch.equal(first[HISTORY], again[HISTORY])
+    assert not torch.equal(first[HISTORY], other[HISTORY])
+    assert torch.all(first["traj"] == 3)  # the finished trajectory's rows only
+    newest = first[HISTORY][:, 0, -1, 0]  # 1000 + 10 t: which of its 5 steps ends the window
+    counts = torch.bincount(((newest - 1000) / 10).long(), minlength=5)
+    assert len(counts) == 5 and bool((counts > 300).all()), counts  # 400 expected each
+
+
+def test_iterate_serves_every_row_in_order_or_evenly_spaced_ones(tmp_path):
+    storage = _storage(tmp_path, 3, 6)
+    storage.write([0, 1, 2], _numbered_rows([0, 1, 2], 6, [list(range(6))] * 3))
+    train = EmbodimentDataset(tmp_path, "train")  # trajectories 0 and 2: 12 rows
+
+    def served(batches):  # (trajectory, step) of each window's newest frame
+        newest = torch.cat([b[HISTORY][:, 0, -1, 0] for b in batches])
+        return [(int(v) // 1000 - 1, int(v) % 1000 // 10) for v in newest]
+
+    batches = list(train.iterate(5, 3))
+    assert [b.batch_size[0] for b in batches] == [5, 5, 2]
+    assert served(batches) == [(0, t) for t in range(6)] + [(2, t) for t in range(6)]
+    # 4 evenly spaced of 12 rows: linspace(0, 11, 4) = 0, 3.67, 7.33, 11, rounded down
+    assert served(train.iterate(3, 3, limit=4)) == [(0, 0), (0, 3), (2, 1), (2, 5)]
+    assert len(served(train.iterate(100, 3, limit=12))) == 12
+    assert len(served(train.iterate(100, 3, limit=50))) == 12
+
+
+def test_the_card_counts_each_split_and_hashes_the_recorded_trajectories(tiny_dataset):
+    card = json.loads((tiny_dataset / CARD).read_text())
+    progress = json.loads((tiny_dataset / PROGRESS).read_text())
+    # 10 trajectories of 24 steps, every 5th one (4 and 9) in validation
+    assert card["split"] == {"train": [0, 1, 2, 3, 5, 6, 7, 8], "val": [4, 9]}
+    assert card["counts"] == {
+        "trajectories_finished": 10,
+        "trajectories_planned": 10,
+        "steps_finished": 240,
+        "train": {"trajectories": 8, "steps": 192},
+        "val": {"trajectories": 2, "steps": 48},
+    }
+    assert card["progress_file"] == PROGRESS and card["collect_seconds"] > 0
+    assert progress["finished"] == list(range(10))
+    lines = "\n".join(f"{k}:{progress['sha256'][str(k)]}" for k in range(10))
+    assert card["data_sha256"] == hashlib.sha256(lines.encode()).hexdigest()
+    # a trajectory's sha256 is over its bytes on disk, key by key: read here from the files
+    shapes = row_shapes(12, card["latent_dim"])
+    for split, slot, k in (("train", 1, 1), ("val", 1, 9)):
+        h = hashlib.sha256()
+        for key in ROW_KEYS:
+            shape, dtype = shapes[key]
+            size = 24 * torch.Size(shape).numel() * (8 if dtype == torch.int64 else 4)
+            with (tiny_dataset / split / f"{key}.memmap").open("rb") as f:
+                f.seek(slot * size)
+                h.update(key.encode() + f.read(size))
+        assert progress["sha256"][str(k)] == h.hexdigest(), k
+    assert EmbodimentDataset(tiny_dataset, "val").sha256 == card["data_sha256"]
+
+
+def test_the_data_sha256_orders_the_trajectories_by_number():
+    text = "2:bb\n10:aa"  # 2 before 10, not "10" before "2"
+    assert data_sha256({"10": "aa", "2": "bb"}) == hashlib.sha256(text.encode()).hexdigest()
