@@ -2,6 +2,12 @@
 checkpoints, resume, early stopping, errors for a dataset or settings that do not fit."""
 
 import csv
+import json
+import os
+import re
+import shutil
+import signal
+import time
 
 import pytest
 import torch
@@ -9,11 +15,14 @@ from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 
 from embodyrl.checkpoint import save_checkpoint
+from embodyrl.data import EmbodimentDataset
+from embodyrl.data.targets import normalised_loss
 from embodyrl.envs.description import KP_SCALE
 from embodyrl.io import file_sha256
-from embodyrl.modules.adapters import load_adapter
+from embodyrl.modules.adapters import AdapterConfig, load_adapter
 from embodyrl.robots.go2 import constants as go2
-from embodyrl.training.adapter_sl import AdapterTrainConfig, train_adapter
+from embodyrl.training import adapter_sl
+from embodyrl.training.adapter_sl import AdapterTrainConfig, adaptable_latent, train_adapter
 from tests.data.conftest import POLICY, ROOT
 
 
@@ -70,17 +79,71 @@ def test_the_gains_preset_learns_the_pd_gains_as_two_more_groups(tiny_dataset, t
     assert torch.all((kp > 0.5 * go2.KP) & (kp < 1.5 * go2.KP))
 
 
-def test_resume_continues_from_the_latest_checkpoint(tiny_dataset, tmp_path):
-    train_adapter(cfg(tiny_dataset, "train.max_steps=20"), tmp_path)
-    first = torch.load(tmp_path / "latest.pt", weights_only=True)
+def _same_training_state(a: dict, b: dict) -> None:
+    """Weights, optimizer moments, both generators and every counter and metric equal."""
+    assert a["adapter"].keys() == b["adapter"].keys()
+    for name, value in a["adapter"].items():
+        assert torch.equal(b["adapter"][name], value), name
+    x, y = a["optimizer"]["state"], b["optimizer"]["state"]
+    assert len(x) == len(y) > 0
+    for i in x:
+        for key in x[i]:
+            assert torch.equal(torch.as_tensor(x[i][key]), torch.as_tensor(y[i][key])), (i, key)
+    assert torch.equal(a["generator"], b["generator"])
+    for key in ("step", "best", "bad_evals", "metrics", "best_metrics", "stopped"):
+        assert a[key] == b[key], key
+
+
+def test_resume_continues_exactly_as_the_uninterrupted_run(tiny_dataset, tmp_path, monkeypatch):
+    straight, split = tmp_path / "straight", tmp_path / "split"
+    train_adapter(cfg(tiny_dataset), straight)  # 30 steps in one session
+    train_adapter(cfg(tiny_dataset, "train.max_steps=20"), split)
+    first = torch.load(split / "latest.pt", weights_only=True)
     assert first["step"] == 20
     assert first["stopped"] == "max_steps" and first["wall_clock_s"] > 0
-    result = train_adapter(cfg(tiny_dataset, "train.max_steps=30"), tmp_path)
-    assert [int(r["step"]) for r in rows(tmp_path)] == [10, 20, 30]
-    second = torch.load(tmp_path / "latest.pt", weights_only=True)
-    assert second["step"] == 30
-    assert result["stopped"] == "max_steps"
+    losses = []  # the training steps the second session runs
+
+    def counted(net, batch):
+        losses.append(batch.batch_size[0])
+        return normalised_loss(net, batch)
+
+    monkeypatch.setattr(adapter_sl, "normalised_loss", counted)
+    # only the budget is taken from the new command: the run keeps its own batch size
+    more = cfg(tiny_dataset, "train.max_steps=30", "train.batch_size=16")
+    result = train_adapter(more, split)
+    assert losses == [32] * 10  # steps 21-30 only, with the run's batch size
+    assert result["stopped"] == "max_steps" and result["step"] == 30
+    assert rows(split) == rows(straight)  # every logged metric of steps 10, 20, 30
+    second = torch.load(split / "latest.pt", weights_only=True)
+    _same_training_state(torch.load(straight / "latest.pt", weights_only=True), second)
     assert second["wall_clock_s"] > first["wall_clock_s"]  # the sessions' times add up
+    # a resume that names no train settings keeps the run's own (its 30 steps are done)
+    minimal = {"seed": 0, "dataset": str(tiny_dataset), "adapter": {}}
+    assert train_adapter(minimal, split)["step"] == 30
+    assert [int(r["step"]) for r in rows(split)] == [10, 20, 30]
+
+
+def test_the_last_step_is_validated_and_max_minutes_stops_after_a_validation(
+    tiny_dataset, tmp_path
+):
+    result = train_adapter(cfg(tiny_dataset, "train.max_steps=25"), tmp_path / "a")
+    assert [int(r["step"]) for r in rows(tmp_path / "a")] == [10, 20, 25]
+    assert result["stopped"] == "max_steps"
+    result = train_adapter(cfg(tiny_dataset, "train.max_minutes=1e-9"), tmp_path / "b")
+    assert result["stopped"] == "max_minutes"
+    assert [int(r["step"]) for r in rows(tmp_path / "b")] == [1]  # out of time after step 1
+    latest = torch.load(tmp_path / "b" / "latest.pt", weights_only=True)
+    assert latest["step"] == 1 and latest["stopped"] == "max_minutes"
+
+
+def test_a_non_finite_loss_stops_the_run_naming_the_step(tiny_dataset, tmp_path):
+    message = (
+        r"^step \d+: the training loss is (nan|inf) "
+        rf"\(dataset {tiny_dataset}\); latest\.pt keeps step \d+ or earlier$"
+    )
+    with pytest.raises(FloatingPointError, match=message):
+        train_adapter(cfg(tiny_dataset, "train.lr=1e30", "train.max_grad_norm=1e30"), tmp_path)
+    assert not (tmp_path / "latest.pt").exists()
 
 
 def test_early_stopping_when_validation_stops_improving(tiny_dataset, tmp_path):
@@ -121,22 +184,42 @@ def test_init_from_a_missing_or_foreign_adapter_is_refused(tiny_dataset, tmp_pat
     state["base_policy"] = {**state["base_policy"], "sha256": "0" * 64}
     foreign = tmp_path / "foreign.pt"
     save_checkpoint(foreign, state)
-    with pytest.raises(ValueError, match="trained for base policy sha256 000000000000"):
+    sha = file_sha256(POLICY)[:12]
+    message = (
+        rf"^init_from={re.escape(str(foreign))} was trained for base policy sha256 000000000000,"
+        rf" but dataset {re.escape(str(tiny_dataset))} was collected with {sha}$"
+    )
+    with pytest.raises(ValueError, match=message):
         train_adapter(cfg(tiny_dataset, f"init_from={foreign}"), tmp_path / "c")
+    anonymous = tmp_path / "anonymous.pt"  # weights that name no base policy at all
+    save_checkpoint(anonymous, {k: state[k] for k in ("adapter", "adapter_config")})
+    with pytest.raises(ValueError, match="was trained for base policy sha256 None, but"):
+        train_adapter(cfg(tiny_dataset, f"init_from={anonymous}"), tmp_path / "d")
 
 
 def test_dataset_mismatches_are_named(tiny_dataset, tmp_path):
     other = tmp_path / "other_policy.pt"
     save_checkpoint(other, {"actor": {}, "config": {}})
-    with pytest.raises(ValueError, match="is not the policy dataset .* was collected with"):
+    sha, root = file_sha256(POLICY)[:12], re.escape(str(tiny_dataset))
+    message = (
+        rf"^base policy {re.escape(str(other))} \(sha256 {file_sha256(other)[:12]}\) is not the "
+        rf"policy dataset {root} was collected with \({re.escape(POLICY)}, sha256 {sha}\)$"
+    )
+    with pytest.raises(ValueError, match=message):
         train_adapter(cfg(tiny_dataset, f"base_policy={other}"), tmp_path / "a")
-    with pytest.raises(ValueError, match="adapter.latent_dim=5 but dataset .* 32-dim latents"):
+    message = rf"^adapter.latent_dim=5 but dataset {root} holds 32-dim latents .*sha256 {sha}\)$"
+    with pytest.raises(ValueError, match=message):
         train_adapter(
             cfg(tiny_dataset, "adapter.representation=latent", "+adapter.latent_dim=5"),
             tmp_path / "b",
         )
     with pytest.raises(FileNotFoundError, match="does not exist"):
         train_adapter(cfg(tmp_path / "nowhere"), tmp_path / "c")
+    with pytest.raises(ValueError, match=r"^bad config value adapter\.window=25: allowed 1\.\.24,"):
+        train_adapter(cfg(tiny_dataset, "adapter.window=25"), tmp_path / "d")
+    whole = cfg(tiny_dataset, "adapter.window=24", "train.max_steps=1")
+    whole = train_adapter(whole, tmp_path / "e")
+    assert whole["step"] == 1  # a window as long as the trajectories is allowed
 
 
 @pytest.mark.parametrize(
@@ -169,4 +252,216 @@ def test_validation_rmse_is_read_against_the_mean_predictor_and_the_shipped_adap
     assert "better than it" in better and "no better" not in better
     assert f"the shipped adapter_explicit reached {shipped:.3f}" in better
     assert "no better than it" in rmse_context(1.013)
+    assert "no better than it" in rmse_context(1.0)  # equal to the mean predictor
     assert rmse_context(None) is None
+    assert shipped_rmse("base_policy") is None  # a shipped model without a validation RMSE
+    assert shipped_rmse("no_such_model") is None
+
+
+def test_adaptable_latent_targets_need_the_datasets_own_base_policy(tiny_dataset, tmp_path):
+    """The targets come from the base policy the card names, or from ``base_policy`` (the
+    same file elsewhere); a card whose policy is gone is refused naming what to pass."""
+    copy = tmp_path / "copy"
+    shutil.copytree(tiny_dataset, copy)
+    card = json.loads((copy / "card.json").read_text())
+    gone = tmp_path / "moved_away.pt"
+    card["base_policy"]["path"] = str(gone)
+    (copy / "card.json").write_text(json.dumps(card))
+    latent = ["adapter.representation=latent", "train.max_steps=10"]
+    message = (
+        rf"^a latent adapter with latent_target='adaptable' needs the dataset's base policy "
+        rf"\(sha256 {card['base_policy']['sha256'][:12]}\) to compute its targets; "
+        rf"{re.escape(str(gone))} is not it: pass base_policy=<that checkpoint>$"
+    )
+    with pytest.raises(ValueError, match=message):
+        train_adapter(cfg(copy, *latent), tmp_path / "a")
+    moved = tmp_path / "elsewhere.pt"
+    shutil.copy(POLICY, moved)
+    result = train_adapter(cfg(copy, *latent, f"base_policy={moved}"), tmp_path / "b")
+    assert result["step"] == 10
+    labeller = adaptable_latent({}, EmbodimentDataset(tiny_dataset), AdapterConfig(latent_dim=32))
+    assert not labeller.encoder.training  # the frozen E_lat: eval mode, no gradients
+    assert not any(p.requires_grad for p in labeller.parameters())
+
+
+def test_the_recipe_trains_prints_its_result_and_how_to_resume(tiny_dataset, tmp_path, capsys):
+    from embodyrl.training.adapter_sl import run_recipe
+
+    run = tmp_path / "run"
+    assert run_recipe(cfg(tiny_dataset, "train.max_steps=10", "threads=2"), run, []) == 0
+    assert torch.get_num_threads() == 2
+    out = capsys.readouterr().out.splitlines()
+    assert out[0] == f"resume with: python recipes/adapter_sl.py resume={run}"
+    result = dict(line.split(": ", 1) for line in out[1:-1])
+    assert list(result) == sorted(result)
+    assert result["run_dir"] == str(run) and result["step"] == "10"
+    assert result["stopped"] == "max_steps"
+    rmse = float(result["val/rmse_all_norm"])
+    assert out[-1].startswith(f"val/rmse_all_norm {rmse:.3f}: 1.0 is the mean predictor")
+    # resume: the run's own folder and config, however the output folder is given
+    again = [f"resume={run}", "train.max_steps=20"]
+    assert run_recipe(cfg(tiny_dataset, *again), tmp_path / "unused", again) == 0
+    assert not (tmp_path / "unused").exists()
+    assert torch.load(run / "latest.pt", weights_only=True)["step"] == 20
+    assert [int(r["step"]) for r in rows(run)] == [10, 20]
+    differs = [f"resume={run}", "train.lr=0.01"]  # not the run's own: refused, not trained
+    with pytest.raises(ValueError, match=r"resume: train\.lr=0\.01 differs from the run's"):
+        run_recipe(cfg(tiny_dataset, *differs), tmp_path / "unused", differs)
+
+
+def test_a_signal_during_the_recipe_saves_the_step_and_exits_128_plus_it(
+    tiny_dataset, tmp_path, monkeypatch
+):
+    from embodyrl.training.adapter_sl import run_recipe
+
+    steps = []
+
+    def signalled(net, batch):
+        steps.append(batch.batch_size[0])
+        if len(steps) == 3:
+            os.kill(os.getpid(), signal.SIGTERM)  # held until step 3 is done
+        return normalised_loss(net, batch)
+
+    monkeypatch.setattr(adapter_sl, "normalised_loss", signalled)
+    assert run_recipe(cfg(tiny_dataset), tmp_path / "run", []) == 128 + signal.SIGTERM
+    latest = torch.load(tmp_path / "run" / "latest.pt", weights_only=True)
+    assert latest["step"] == 3 and latest["stopped"] is None  # an interrupted session: none
+    # stopped before its first validation: nothing validated, nothing counted against patience
+    assert latest["best"] == float("inf") and latest["bad_evals"] == 0
+    assert latest["best_metrics"] == {} and not (tmp_path / "run" / "best.pt").exists()
+
+
+def test_a_checkpoint_records_its_data_settings_and_normalisers(tiny_dataset, tmp_path):
+    started = time.time()
+    train_adapter(cfg(tiny_dataset, "train.max_steps=10", "train.lr=0.0"), tmp_path)
+    elapsed = time.time() - started
+    card = json.loads((tiny_dataset / "card.json").read_text())
+    state = torch.load(tmp_path / "best.pt", weights_only=True)
+    assert set(state) == {"adapter", "adapter_config", "optimizer", "generator", "rng", "step",
+                          "best", "bad_evals", "best_metrics", "wall_clock_s", "stopped",
+                          "metrics", "config", "dataset", "features", "base_policy", "commits",
+                          "content_sha256"}  # fmt: skip
+    assert state["step"] == 10 and state["bad_evals"] == 0 and state["stopped"] is None
+    assert 0 < state["wall_clock_s"] <= elapsed + 0.05  # this session's time only (rounded)
+    group = state["optimizer"]["param_groups"][0]
+    assert group["lr"] == 0.0 and group["weight_decay"] == 0.0  # the config's, not AdamW's
+    assert state["dataset"] == {
+        "path": str(tiny_dataset),
+        "counts": card["counts"],
+        "sha256": card["data_sha256"],
+    }
+    assert state["features"] == card["features"] and state["base_policy"] == card["base_policy"]
+    assert state["config"]["train"] == {**AdapterTrainConfig().__dict__, "batch_size": 32,
+                                        "max_steps": 10, "eval_every": 10, "val_windows": 64,
+                                        "stats_windows": 256, "lr": 0.0}  # fmt: skip
+    assert state["config"]["adapter"]["latent_dim"] == 32  # the dataset's, filled in
+    # the normalisers: the mean and spread of the targets of 256 training rows drawn with the
+    # run's seeded generator (seed 0), the first thing it draws
+    train = EmbodimentDataset(tiny_dataset, "train")
+    train.select_columns(state["adapter_config"]["columns"])
+    rows_ = train.sample(256, 1, torch.Generator().manual_seed(0))
+    joint, body = rows_["joint_params"], rows_["body_description"]
+    torch.testing.assert_close(state["adapter"]["joint_mean"], joint.mean(0))
+    torch.testing.assert_close(state["adapter"]["body_mean"], body.mean(0))
+    torch.testing.assert_close(state["adapter"]["body_std"], body.std(0))
+
+
+def test_a_union_of_datasets_is_recorded_part_by_part(tiny_dataset, tmp_path):
+    copy = tmp_path / "copy"
+    shutil.copytree(tiny_dataset, copy)
+    both = f"dataset=[{tiny_dataset},{copy}]"
+    train_adapter(cfg(tiny_dataset, both, "train.max_steps=10"), tmp_path / "run")
+    state = torch.load(tmp_path / "run" / "best.pt", weights_only=True)
+    sha = json.loads((tiny_dataset / "card.json").read_text())["data_sha256"]
+    assert state["dataset"]["path"] == [str(tiny_dataset), str(copy)]
+    assert state["dataset"]["sha256"] == [sha, sha]
+    assert state["dataset"]["counts"]["train"]["steps"] == 2 * 192
+
+
+def test_validation_covers_the_evenly_spaced_windows_it_is_given(tiny_dataset, tmp_path):
+    from embodyrl.data.targets import GroupErrors
+    from embodyrl.training.adapter_sl import validate
+
+    train_adapter(cfg(tiny_dataset, "train.max_steps=10"), tmp_path)
+    adapter, _ = load_adapter(tmp_path / "best.pt")
+    net = adapter.module
+    val = EmbodimentDataset(tiny_dataset, "val")
+    val.select_columns(net.cfg.columns)
+    first = GroupErrors(net)  # the one window of limit 1: the split's first row
+    first.add(val.windows(val.rows[:1], 5))
+    assert validate(net, val, 5, 1) == first.rmse()
+    every = GroupErrors(net)
+    every.add(val.windows(val.rows, 5))
+    got = validate(net, val, 5, None)
+    assert got.keys() == every.rmse().keys() and got != first.rmse()
+    for key, value in every.rmse().items():
+        assert got[key] == pytest.approx(value, rel=1e-5), key
+    assert net.training  # left in training mode
+
+
+def _flip_a_byte(path):
+    data = bytearray(path.read_bytes())
+    data[5] ^= 0x10
+    path.write_bytes(bytes(data))
+
+
+def test_damaged_data_is_refused_unless_verify_is_off(tiny_dataset, tmp_path):
+    copy = tmp_path / "copy"
+    shutil.copytree(tiny_dataset, copy)
+    _flip_a_byte(copy / "val" / "features.memmap")  # the first validation trajectory: 4
+    with pytest.raises(ValueError, match=r"trajectory 4 \(val\) has sha256"):
+        train_adapter(cfg(copy, "train.max_steps=1"), tmp_path / "a")
+    _flip_a_byte(copy / "train" / "features.memmap")  # and trajectory 0
+    with pytest.raises(ValueError, match=r"trajectory 0 \(train\) has sha256"):
+        train_adapter(cfg(copy, "train.max_steps=1"), tmp_path / "b")
+    minimal = {"seed": 0, "dataset": str(copy), "adapter": {}, "train": {}}  # no verify: on
+    with pytest.raises(ValueError, match=r"trajectory 0 \(train\) has sha256"):
+        train_adapter(minimal, tmp_path / "c")
+    unchecked = cfg(copy, "train.max_steps=1", "verify=false")
+    assert train_adapter(unchecked, tmp_path / "d")["step"] == 1
+
+
+def test_a_resumed_run_takes_only_its_budget_threads_verify_and_wandb_mode_from_the_command():
+    from embodyrl.training.adapter_sl import _resumed_config
+
+    saved = {"seed": 0, "threads": 1, "verify": True,
+             "train": {"max_steps": 20, "max_minutes": None, "lr": 1e-3},
+             "logging": {"project": "p", "wandb_mode": "disabled"}}  # fmt: skip
+    given = {"seed": 5, "threads": 3, "verify": False,
+             "train": {"max_steps": 40, "max_minutes": 2.0, "lr": 0.5},
+             "logging": {"project": "q", "wandb_mode": "offline"}}  # fmt: skip
+    assert _resumed_config(saved, given) == {
+        "seed": 0,
+        "threads": 3,
+        "verify": False,
+        "train": {"max_steps": 40, "max_minutes": 2.0, "lr": 1e-3},
+        "logging": {"project": "p", "wandb_mode": "offline"},
+    }
+    assert _resumed_config(saved, {}) == saved  # nothing given: the run's own
+    assert saved["train"]["max_steps"] == 20  # and the saved config is left as it was
+
+
+def test_an_unknown_adapter_key_is_named(tiny_dataset, tmp_path):
+    message = r"unknown config keys \['width'\] in adapter \(adapter\.width=3\)"
+    with pytest.raises(ValueError, match=message):
+        train_adapter(cfg(tiny_dataset, "+adapter.width=3"), tmp_path)
+
+
+def test_a_run_started_from_an_adapter_resumes_from_its_own_weights(
+    tiny_dataset, tmp_path, monkeypatch
+):
+    train_adapter(cfg(tiny_dataset, "train.max_steps=10"), tmp_path / "first")
+    start = f"init_from={tmp_path / 'first' / 'best.pt'}"
+    train_adapter(cfg(tiny_dataset, start, "train.max_steps=20"), tmp_path / "straight")
+    train_adapter(cfg(tiny_dataset, start, "train.max_steps=10"), tmp_path / "split")
+    steps = []
+
+    def counted(net, batch):
+        steps.append(1)
+        return normalised_loss(net, batch)
+
+    monkeypatch.setattr(adapter_sl, "normalised_loss", counted)
+    train_adapter(cfg(tiny_dataset, start, "train.max_steps=20"), tmp_path / "split")
+    assert len(steps) == 10  # it went on from step 10, not from the init_from weights again
+    runs = ("straight", "split")
+    _same_training_state(*(torch.load(tmp_path / r / "latest.pt", weights_only=True) for r in runs))
