@@ -227,7 +227,7 @@ def _train(cfg: dict, run_dir: Path) -> dict:
     cfg = _resumed_config(resume["config"], cfg) if resume is not None else dict(cfg)
     torch.manual_seed(int(cfg["seed"]))  # before anything random is built
     gen = torch.Generator().manual_seed(int(cfg["seed"]))
-    t = dataclass_from_dict(AdapterTrainConfig, cfg["train"], "train")
+    t = dataclass_from_dict(AdapterTrainConfig, cfg.get("train"), "train")
     verify = bool(cfg.get("verify", True))
     train = open_dataset(cfg["dataset"], "train", verify=verify)
     val = open_dataset(cfg["dataset"], "val", verify=verify)
