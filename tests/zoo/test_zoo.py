@@ -82,5 +82,6 @@ def test_artifacts_stay_within_budget():
     if not files:
         pytest.skip("not a git checkout")
     assert sum(p.stat().st_size for p in files) <= 25 * 2**20
-    assert {p.relative_to(ROOT / "artifacts").parts[0] for p in files} <= SHIPPED | {"paper_eval"}
+    folders = {p.relative_to(ROOT / "artifacts").parts[0] for p in files}
+    assert folders <= SHIPPED | {"paper_eval", "benchmarks"}  # models, results, speed records
     assert all(p.stat().st_size <= 1_000_000 for p in files if p.suffix == ".gif")
