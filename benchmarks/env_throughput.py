@@ -20,7 +20,6 @@ import embodyrl  # noqa: F401  first: sets the OpenMP wait policy before torch l
 # isort: on
 
 import argparse
-import sys
 import time
 
 import torch
@@ -115,10 +114,9 @@ def main() -> None:
         rows.append({"N": n, "env steps/s": env_best, "bare steps/s": bare_best,
                      "env / bare": env_best / bare_best})  # fmt: skip
     if args.out:
-        command = " ".join(["python benchmarks/env_throughput.py", *sys.argv[1:]])
         checks = [target(f"env / bare >= 0.95 at N = {r['N']}", r["env / bare"],
                          r["env / bare"] >= 0.95) for r in rows]  # fmt: skip
-        print(f"wrote {write_record(args.out, 'env_throughput', command, rows, checks)}")
+        print(f"wrote {write_record(args.out, rows, checks)}")
 
 
 if __name__ == "__main__":

@@ -65,8 +65,7 @@ def main() -> None:
         rows.append({"rate": name, "ACTIVE": active, "PASSIVE": passive,
                      "PASSIVE / ACTIVE": passive / active})  # fmt: skip
     if args.out:
-        command = " ".join(["python benchmarks/omp_wait_policy.py", *sys.argv[1:]])
-        print(f"wrote {write_record(args.out, 'omp_wait_policy', command, rows)}")
+        print(f"wrote {write_record(args.out, rows)}")
 
 
 if __name__ == "__main__":

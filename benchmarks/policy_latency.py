@@ -20,7 +20,6 @@ import embodyrl  # noqa: F401  first: sets the OpenMP wait policy before torch l
 
 import argparse
 import os
-import sys
 import time
 
 import torch
@@ -71,8 +70,7 @@ def main(argv: list[str] | None = None) -> dict[str, tuple[float, float]]:
             fns[f"{name} compiled"] = compile_mean_action(actor)
             print(f"{name}: compiled in {time.perf_counter() - start:.0f} s", flush=True)
         x = example_inputs(actor, 1)
-        for way in ("eager", "exported", "compiled"):
-            inputs[f"{name} {way}"] = x
+        inputs.update({key: x for key in fns if key.startswith(f"{name} ")})
     rows = latencies_ms(fns, inputs, args.calls)
     base = rows["oracle eager"][0]
     print(f"batch 1, 1 thread, {args.calls} calls; load average {os.getloadavg()[0]:.2f}")
@@ -86,9 +84,8 @@ def main(argv: list[str] | None = None) -> dict[str, tuple[float, float]]:
         table = [{"policy": name, "median ms": med, "p90 ms": p90, "/ oracle eager": med / base}
                  for name, (med, p90) in rows.items()]  # fmt: skip
         check = target(f"adaptive policy <= {TARGET_MS} ms", best, best <= TARGET_MS)
-        command = " ".join(["python benchmarks/policy_latency.py", *sys.argv[1:]])
         note = f"batch 1, 1 thread, {args.calls} calls"
-        print(f"wrote {write_record(args.out, 'policy_latency', command, table, [check], note)}")
+        print(f"wrote {write_record(args.out, table, [check], note)}")
     return rows
 
 

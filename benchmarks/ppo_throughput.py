@@ -20,7 +20,6 @@ import embodyrl  # noqa: F401  first: sets the OpenMP wait policy before torch l
 # isort: on
 
 import argparse
-import sys
 import tempfile
 import time
 from dataclasses import dataclass
@@ -97,10 +96,9 @@ def main() -> None:
     if args.out:
         ratio = result.rates["PPO end-to-end frames/s"] / result.rates["env-only frames/s"]
         rows = [{"rate": name, "frames/s": rate} for name, rate in result.rates.items()]
-        command = " ".join(["python benchmarks/ppo_throughput.py", *sys.argv[1:]])
         check = target("PPO end-to-end / env-only >= 0.5", ratio, ratio >= 0.5)
         note = result.text.splitlines()[0]
-        print(f"wrote {write_record(args.out, 'ppo_throughput', command, rows, [check], note)}")
+        print(f"wrote {write_record(args.out, rows, [check], note)}")
 
 
 @dataclass

@@ -12,6 +12,8 @@ from __future__ import annotations
 import json
 import os
 import platform
+import shlex
+import sys
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -92,12 +94,16 @@ def target(text: str, value: float, met: bool) -> dict[str, Any]:
     return {"target": text, "value": value, "met": bool(met)}
 
 
-def write_record(out: str | Path, name: str, command: str, rows: list[dict[str, Any]],
-                 targets: list[dict[str, Any]] | None = None, note: str = "") -> Path:  # fmt: skip
+def write_record(out: str | Path, rows: list[dict[str, Any]],
+                 targets: list[dict[str, Any]] | None = None, note: str = "", *,
+                 name: str | None = None, command: str | None = None) -> Path:  # fmt: skip
     """Write ``{name, command, machine, commit, rows, targets, note}`` as JSON to ``out``;
-    returns the path."""
+    returns the path. ``name`` and ``command`` default to the running script's (its file's
+    stem, ``python`` + its command line)."""
     path = Path(out)
     path.parent.mkdir(parents=True, exist_ok=True)
+    name = name or Path(sys.argv[0]).stem
+    command = command or shlex.join(["python", *sys.argv])
     record = {"name": name, "command": command, "machine": machine(), "commit": git_commit(),
               "rows": rows, "targets": targets or [], "note": note}  # fmt: skip
     path.write_text(json.dumps(record, indent=2) + "\n")

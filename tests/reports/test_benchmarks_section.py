@@ -50,7 +50,7 @@ def test_no_result_files_no_section(tmp_path):
 def test_a_written_record_names_this_machine_and_renders(tmp_path):
     rows = [{"N": 1024, "env steps/s": 13035.0, "bare steps/s": 17220.0, "ratio": 0.757}]
     check = target("env / bare >= 0.95", 0.757, 0.757 >= 0.95)
-    path = write_record(tmp_path / "kept" / "env.json", "env", "python e.py", rows, [check])
+    path = write_record(tmp_path / "kept" / "env.json", rows, [check], name="env")
     record = json.loads(path.read_text())
     assert record["rows"] == rows and record["targets"][0]["met"] is False
     assert record["machine"]["cores"] >= 1 and isinstance(record["machine"]["avx2"], bool)
