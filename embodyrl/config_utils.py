@@ -46,3 +46,23 @@ def dataclass_from_dict(cls: type[T], values: Mapping[str, Any] | None, where: s
             value = tuple(value)
         kwargs[name] = value
     return cls(**kwargs)
+
+
+SIZES = ("full", "smoke")
+
+
+def spec_at_size(spec: Mapping[str, Any] | None, size: str, cls: type) -> dict[str, Any]:
+    """An experiment file's contents at ``size``: at ``smoke`` its ``smoke:`` block of
+    overrides applied; every key checked against the fields of dataclass ``cls`` (a
+    ``ValueError`` naming the unknown ones and the allowed)."""
+    spec = dict(to_plain(spec) or {})
+    smoke = spec.pop("smoke", None) or {}
+    if size not in SIZES:
+        raise ValueError(f"experiment.size={size!r} is not allowed: use full or smoke")
+    if size == "smoke":
+        spec.update(smoke)
+    known = {f.name for f in dataclasses.fields(cls)}
+    unknown = sorted(set(spec) - known)
+    if unknown:
+        raise ValueError(f"experiment: unknown keys {unknown}; allowed: {sorted(known)} and smoke")
+    return spec

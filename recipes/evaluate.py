@@ -4,11 +4,13 @@ python recipes/evaluate.py experiment=sweeps       # FR / all-legs scale, trunk 
 python recipes/evaluate.py experiment=abrupt       # changes at 5 s; convergence time
 python recipes/evaluate.py experiment=hardware     # the paper's table, in simulation
 python recipes/evaluate.py experiment=gaits        # foot-contact timelines
-python recipes/evaluate.py experiment=all          # all four, each into out_dir/<name>
+python recipes/evaluate.py experiment=identification  # Table I and RMSE against T (trains adapters)
+python recipes/evaluate.py experiment=all          # all five, each into out_dir/<name>
 python recipes/evaluate.py experiment=hardware size=smoke   # tiny, for tests
 
 The experiment's settings are checked before any work; results go to ``out_dir`` with a
-``partial.json`` after every (condition, model) pair, so the same command resumes.
+``partial.json`` after every (condition, model) pair (identification: after every adapter),
+so the same command resumes.
 """
 
 from __future__ import annotations
@@ -27,25 +29,35 @@ from embodyrl.eval.paper.run import make_setup, run_experiment
 from embodyrl.eval.paper.suite import ALL, planned
 from embodyrl.eval.paper.wandb_log import check_mode, log_experiment
 from embodyrl.provenance import git_commit
+from embodyrl.reports.identification import write_identification
+from embodyrl.training.identification import KIND, identification_config, run_identification
 
 
 @hydra.main(config_path="../configs", config_name="evaluate", version_base="1.3")
 def main(cfg: DictConfig) -> None:
     name = HydraConfig.get().runtime.choices["experiment"]
-    plan = planned(name, to_plain(cfg.experiment), cfg.size)  # all checked before any work
+    checkers = {KIND: identification_config}  # the one kind that trains (adapters), not evaluates
+    plan = planned(name, to_plain(cfg.experiment), cfg.size, checkers)  # all checked first
     check_mode(cfg.wandb_mode)
     root = Path(cfg.out_dir or f"runs/evaluate/{name}_{cfg.size}")
     for exp_name, (spec, exp) in plan.items():
         out_dir = root / exp_name if name == ALL else root
         if name == ALL:
             print(f"== {exp_name} -> {out_dir}")
-        setup = make_setup(exp)
         protocol = {"experiment": exp_name, "size": cfg.size, "config": spec}
-        protocol["sources"] = setup.sources
         commit = git_commit()  # the code that runs, read before the (long) run
-        results = run_experiment(setup, out_dir, protocol)
+        trains = spec.get("kind") == KIND
+        if trains:
+            results = run_identification(exp, out_dir)
+        else:
+            setup = make_setup(exp)
+            protocol["sources"] = setup.sources
+            results = run_experiment(setup, out_dir, protocol)
         protocol["command"], protocol["commit"] = shlex.join(["python", *sys.argv]), commit
-        written = write_outputs(out_dir, results, exp, protocol)
+        if trains:
+            written = write_identification(out_dir, results, protocol)
+        else:
+            written = write_outputs(out_dir, results, exp, protocol)
         for path in written:
             print(f"wrote {path}")
         run_dir = log_experiment(out_dir, exp_name, protocol, written, cfg.wandb_mode)

@@ -30,6 +30,7 @@ from embodyrl.zoo import MODELS
 __all__ = ["headline_lines", "results_page"]
 
 PAPER_EVAL = "paper_eval"
+IDENTIFICATION = "identification"  # experiment=identification's folder: encoders, windows
 #: adaptation.json label of each shipped adapter.
 ADAPTER_LABELS = {"adapter_explicit": "explicit", "adapter_latent": "latent"}
 
@@ -109,12 +110,13 @@ def results_page(root: str | Path) -> list[str]:
             "`artifacts/paper_eval/adaptation.json`.",
         )
     lines += paper_experiment_lines(paper)
+    ident = paper / IDENTIFICATION
     for stem, title in (("encoders", "Encoders on the same data and budget (the paper's "
                                      "Table I)"), ("windows", "History length T")):  # fmt: skip
-        if (paper / f"{stem}.json").is_file():
-            plot = [f"![{stem}](../artifacts/{PAPER_EVAL}/{stem}.png)"] if (
-                paper / f"{stem}.png").is_file() else []  # fmt: skip
-            lines += _section(title, [*sweep_lines(_read(paper / f"{stem}.json")), "", *plot])
+        if (ident / f"{stem}.json").is_file():
+            plot = [f"![{stem}](../artifacts/{PAPER_EVAL}/{IDENTIFICATION}/{stem}.png)"] if (
+                ident / f"{stem}.png").is_file() else []  # fmt: skip
+            lines += _section(title, [*sweep_lines(_read(ident / f"{stem}.json")), "", *plot])
     if (paper / "identifiability.json").is_file():
         lines += _section(
             "What one step of the policy's own state already names (identifiability)",

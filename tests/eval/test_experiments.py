@@ -145,6 +145,14 @@ def test_all_plans_every_listed_experiment_and_checks_them_before_any_work():
         planned("all", {}, "full")
 
 
+def test_a_key_given_on_the_command_line_wins_over_the_smoke_size():
+    given = {**spec("hardware"), "trials": 4}  # size=smoke experiment.trials=4
+    _, cfg = planned("hardware", given, "smoke")["hardware"]
+    assert cfg.trials == 4 and cfg.num_steps == spec("hardware")["smoke"]["num_steps"]
+    _, plain = planned("hardware", spec("hardware"), "smoke")["hardware"]
+    assert plain.trials == spec("hardware")["smoke"]["trials"]
+
+
 def test_all_at_smoke_size_through_the_recipe(tmp_path):
     # two of the four (each is tested at smoke size above): the loop, its folders and protocols
     cmd = [sys.executable, "recipes/evaluate.py", "experiment=all", "size=smoke",

@@ -12,10 +12,10 @@ overrides (tiny trials and steps).
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from typing import Any
 
-from embodyrl.config_utils import to_plain
+from embodyrl.config_utils import spec_at_size
 
 KINDS = ("sweeps", "abrupt", "hardware", "gaits")
 MODELS = ("no_adaptation", "explicit", "latent", "oracle", "oracle_all", "implicit")
@@ -128,15 +128,7 @@ def _check(key: str, value: Any, ok: bool, allowed: str) -> None:
 
 def experiment_config(spec: Mapping[str, Any], size: str = "full") -> ExperimentConfig:
     """The checked config of a mapping (an experiment file's contents), at ``size``."""
-    spec = dict(to_plain(spec) or {})
-    smoke = spec.pop("smoke", None) or {}
-    _check("size", size, size in ("full", "smoke"), "full or smoke")
-    if size == "smoke":
-        spec.update(smoke)
-    known = {f.name for f in fields(ExperimentConfig)}
-    unknown = sorted(set(spec) - known)
-    if unknown:
-        raise ValueError(f"experiment: unknown keys {unknown}; allowed: {sorted(known)} and smoke")
+    spec = spec_at_size(spec, size, ExperimentConfig)
     if "kind" not in spec:
         raise ValueError(f"experiment.kind is missing: use one of {list(KINDS)}")
     return ExperimentConfig(**spec)

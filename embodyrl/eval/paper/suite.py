@@ -7,12 +7,12 @@ Other keys given to ``all`` (``+experiment.implicit=...``, ``+experiment.seed=..
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from typing import Any
 
 import yaml
 
-from embodyrl.eval.paper.config import ExperimentConfig, experiment_config
+from embodyrl.eval.paper.config import experiment_config
 from embodyrl.eval.paper.run import experiment_conditions
 from embodyrl.paths import config_dir
 
@@ -31,22 +31,55 @@ def experiment_file(name: str) -> dict[str, Any]:
 
 
 def planned(
-    name: str, spec: Mapping[str, Any], size: str
-) -> dict[str, tuple[dict, ExperimentConfig]]:
+    name: str,
+    spec: Mapping[str, Any],
+    size: str,
+    other_kinds: Mapping[str, Callable[[Mapping, str, Mapping], Any]] | None = None,
+) -> dict[str, tuple[dict, Any]]:
     """``{experiment: (its spec, its checked config)}``: ``spec`` itself, or for ``all`` each
-    experiment it lists; every config and condition is checked before anything runs."""
+    experiment it lists; every config and condition is checked before anything runs.
+    ``other_kinds`` checks the kinds this package does not run (``{kind: checker(spec, size,
+    common keys of all)}``, e.g. the identification experiment, which trains adapters)."""
     if name == ALL:
         names = spec.get("experiments")
         if not isinstance(names, list) or not names:
             raise ValueError(f"experiment=all: experiments={names!r}; use a list of experiments")
         common = {k: v for k, v in spec.items() if k != "experiments"}
-        specs = {n: {**experiment_file(n), **common} for n in names}
+        files = {n: experiment_file(n) for n in names}
     else:
-        specs = {name: dict(spec)}
-    plan = {n: (s, experiment_config(s, size)) for n, s in specs.items()}
-    for _, exp in plan.values():
-        experiment_conditions(exp)
+        common, files = {}, {name: dict(spec)}
+        changed = _changed(name, spec)
+    others = dict(other_kinds or {})
+    plan = {}
+    for n, file in files.items():
+        given, checker = {**file, **common}, others.get(file.get("kind"))
+        given_here = common if name == ALL else changed
+        if checker:  # it takes from ``all``'s common keys what applies to it
+            own = {} if name == ALL else changed
+            plan[n] = (given, checker(_at_size(file, size, own), size, common))
+        else:
+            plan[n] = (given, experiment_config(_at_size(given, size, given_here), size))
+            experiment_conditions(plan[n][1])
     return plan
+
+
+def _changed(name: str, spec: Mapping[str, Any]) -> dict[str, Any]:
+    """The top-level keys of ``spec`` that differ from its experiment file (the command
+    line's ``experiment.<key>=``); all of them for a spec that is no file's."""
+    try:
+        file = experiment_file(name)
+    except ValueError:
+        return {k: v for k, v in spec.items() if k != "smoke"}
+    return {k: v for k, v in spec.items() if k != "smoke" and file.get(k) != v}
+
+
+def _at_size(spec: Mapping[str, Any], size: str, given: Mapping[str, Any]) -> dict[str, Any]:
+    """``spec`` with its ``smoke:`` overrides applied at ``size=smoke``, under the keys the
+    user ``given`` (``size=smoke experiment.trials=4`` runs 4 trials)."""
+    if size != "smoke":
+        return dict(spec)
+    rest = {k: v for k, v in spec.items() if k != "smoke"}
+    return {**rest, **(spec.get("smoke") or {}), **given}
 
 
 __all__ = ["ALL", "experiment_file", "planned"]
