@@ -19,7 +19,8 @@ seed: 123                 # seeds the band's draws, sensor noise and random comm
 band: {}                  # overrides of EvaluationBand (embodyrl/tasks/band.py); null: clean starts
 failure:
   joint_speed_limit: 15.0 # rad/s: a trial fails when any joint exceeds it (null: off)
-criteria:                 # condition: {metric: "<op> <threshold>"}, checked on the true description
+criteria:                 # condition: {metric: "<op> <threshold>"}, checked on the true description,
+                          # or a condition set's name: criteria=nominal_commands (the walking criteria)
   nominal: {tracking_xy: ">= 0.7", survival: ">= 0.95"}
   fr_leg_0.3: {survival: ">= 0.8", progress_speed: ">= 0.25"}
   payload_5kg: {survival: ">= 0.8", progress_speed: ">= 0.25"}

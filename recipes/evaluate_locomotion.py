@@ -58,6 +58,7 @@ from embodyrl.reports.tables import (
     survival_cell,
 )
 from embodyrl.tasks.band import EvaluationBand
+from embodyrl.tasks.criteria import named_criteria
 
 
 def _headline(condition: str, description: str, s: dict) -> str:
@@ -85,7 +86,8 @@ def main(cfg: DictConfig) -> None:
     video_conditions = named_conditions("videos", cfg.videos)
     check_condition_envs("eval_conditions", conditions, env_cfg, band)
     check_condition_envs("videos", video_conditions, env_cfg, band)
-    check_criteria_spec(cfg.criteria)
+    criteria = named_criteria(to_plain(cfg.criteria))  # criteria=<set>: that set's criteria
+    check_criteria_spec(criteria)
     check_output_dir("export_dir", cfg.export_dir)
     descriptions = [description_name(d) for d in to_plain(cfg.descriptions)]
     adaptive = None
@@ -139,7 +141,7 @@ def main(cfg: DictConfig) -> None:
         adaptive=adaptive,
     )
     protocol["episode_s"] = next(iter(next(iter(results.values())).values()))["episode_s"]
-    verdicts = check_criteria(results, to_plain(cfg.criteria))
+    verdicts = check_criteria(results, criteria)
     print("\n".join(comparison_table(results)))
     print("\n".join(estimate_table(results)))
     print("\n".join(criteria_lines(verdicts)))

@@ -18,7 +18,7 @@ import yaml
 
 from embodyrl.tasks.conditions import CONDITIONS_DIR
 
-__all__ = ["WALKING", "set_criteria"]
+__all__ = ["WALKING", "named_criteria", "set_criteria"]
 
 WALKING = "nominal_commands"
 """The condition set whose criteria are the walking criteria."""
@@ -46,3 +46,9 @@ def set_criteria(name: str, directory: str | Path = CONDITIONS_DIR) -> dict[str,
             )
         out[str(cond)] = {str(m): r for m, r in rules.items()}
     return out
+
+
+def named_criteria(criteria: Mapping | str | None) -> Mapping | None:
+    """``criteria`` as ``{condition: {metric: rule}}``: a condition set's name (e.g.
+    ``criteria=nominal_commands``, the walking criteria) gives that set's criteria."""
+    return set_criteria(criteria) if isinstance(criteria, str) else criteria

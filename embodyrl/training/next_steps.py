@@ -49,9 +49,16 @@ def finish_message(
         f"  policy:      {ckpt}",
         f"  watch it:    python recipes/play.py policy={ckpt} condition=nominal_forward",
         f"  evaluate it: python recipes/evaluate_locomotion.py checkpoint={ckpt} "
-        "eval_conditions=[nominal_commands]   # the honest evaluation, 100 trials",
+        f"{_evaluate_args(criteria)}   # the honest evaluation, 100 trials",
         f"  go on:       python recipes/ppo_urma.py resume={ckpt} {go_on}",
         f"  base policy: python recipes/ppo_urma.py preset=embodiment init_from={ckpt}   "
         "# then preset=base (docs/base_policy.md)",
     ]
     return "\n".join(lines)
+
+
+def _evaluate_args(criteria: str | None) -> str:
+    """The evaluator's conditions and criteria for a run whose ``eval.criteria`` is ``criteria``."""
+    if not criteria:
+        return "eval_conditions=[nominal_commands]"
+    return f"eval_conditions=[{criteria}] criteria={criteria}"

@@ -45,3 +45,18 @@ def test_evaluate_then_render(tmp_path):
     (export / "MODEL_CARD.md").unlink()  # the card is regenerated from eval.json alone
     render_card(export)
     assert "| rl_locked | 0.40, 0.00, 0.00 |" in (export / "MODEL_CARD.md").read_text()
+
+
+def test_criteria_named_by_a_condition_set_are_that_sets(tmp_path):
+    cmd = [sys.executable, "recipes/evaluate_locomotion.py",
+           "checkpoint=artifacts/nominal_policy/policy.pt", "trials=2", "num_steps=5",
+           "eval_conditions=[nominal_commands]", "criteria=nominal_commands",
+           "descriptions=[true]", f"hydra.run.dir={tmp_path}"]  # fmt: skip
+    out = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr[-2000:]
+    verdicts = json.loads((tmp_path / "eval.json").read_text())["criteria"]
+    assert set(verdicts) == {
+        "nominal_forward/survival", "nominal_forward/vx", "nominal_lateral/survival",
+        "nominal_lateral/vy", "nominal_turning/survival", "nominal_turning/yaw_rate",
+        "nominal/tracking_xy",
+    }  # fmt: skip

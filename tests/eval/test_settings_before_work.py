@@ -61,6 +61,7 @@ def test_the_ppo_recipe_refuses_the_condition_before_training(tmp_path):
         ("videos=[bogus]", "videos=['bogus'] is not allowed"),
         ("export_dir={file}/sub", "export_dir="),
         ("criteria={nominal: {survival: high}}", "criteria.nominal.survival='high'"),
+        ("criteria=walking", "condition set 'walking' has no criteria"),
         (f"eval_conditions=[{FAST}]", "condition 'sprint' is not allowed"),
     ],
 )

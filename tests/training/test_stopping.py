@@ -12,7 +12,7 @@ from hydra import compose, initialize_config_dir
 from embodyrl.eval import periodic
 from embodyrl.eval.conditions import check_criteria
 from embodyrl.modules import URMAConfig, make_urma_actor
-from embodyrl.tasks.criteria import WALKING, set_criteria
+from embodyrl.tasks.criteria import WALKING, named_criteria, set_criteria
 from embodyrl.tasks.factory import make_env
 from embodyrl.training import ppo as ppo_mod
 from embodyrl.training.next_steps import finish_message
@@ -72,6 +72,11 @@ def test_the_walking_criteria_are_the_nominal_sets_and_unknown_sets_are_named():
         set_criteria("hardware")
     with pytest.raises(ValueError, match="'nope' has no criteria"):
         set_criteria("nope")
+    assert named_criteria(WALKING) == walking  # criteria=nominal_commands on the command line
+    assert named_criteria({"nominal": {"survival": ">= 0.5"}}) == {
+        "nominal": {"survival": ">= 0.5"}
+    }
+    assert named_criteria(None) is None
 
 
 def test_stop_at_criteria_needs_criteria_to_stop_on(tmp_path):
@@ -141,6 +146,7 @@ def test_the_closing_message_says_why_and_what_to_run_next():
     ):
         assert command + "runs/x/checkpoints/latest.pt" in text
     assert "stop_at_criteria=false" not in text and "max_minutes=<more minutes>" in text
+    assert "eval_conditions=[nominal_commands] criteria=nominal_commands" in text  # its criteria
     frames = finish_message("p.pt", "frames", counters)
     assert frames.startswith("Stopped at total_frames") and "total_frames=<more frames>" in frames
     done = finish_message("p.pt", "criteria", {**counters, "criteria_met": met}, WALKING, True)
