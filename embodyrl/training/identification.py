@@ -105,8 +105,8 @@ def _train_overrides(cfg: IdentificationConfig, dataset: str | Path) -> list[str
 
 def run_identification(cfg: IdentificationConfig, out_dir: str | Path) -> dict[str, Any]:
     """Collect (or reuse) the dataset, then train every table's variants on it; returns
-    ``{"dataset": path, "collection": card counts, "tables": {table: sweep file content}}``
-    (each table also written to ``<out_dir>/<table>.json``)."""
+    ``{"dataset": path, "tables": {table: sweep file content}}`` (each table also written to
+    ``<out_dir>/<table>.json``)."""
     out_dir = Path(out_dir)
     dataset = cfg.dataset_dir(out_dir)
     collect = hydra_compose("collect", [*cfg.collect, f"out_dir={dataset}"])

@@ -45,20 +45,17 @@ def planned(
         if not isinstance(names, list) or not names:
             raise ValueError(f"experiment=all: experiments={names!r}; use a list of experiments")
         common = {k: v for k, v in spec.items() if k != "experiments"}
-        files = {n: experiment_file(n) for n in names}
+        files, changed = {n: experiment_file(n) for n in names}, {}
     else:
-        common, files = {}, {name: dict(spec)}
-        changed = _changed(name, spec)
+        common, files, changed = {}, {name: dict(spec)}, _changed(name, spec)
     others = dict(other_kinds or {})
     plan = {}
     for n, file in files.items():
         given, checker = {**file, **common}, others.get(file.get("kind"))
-        given_here = common if name == ALL else changed
         if checker:  # it takes from ``all``'s common keys what applies to it
-            own = {} if name == ALL else changed
-            plan[n] = (given, checker(_at_size(file, size, own), size, common))
+            plan[n] = (given, checker(_at_size(file, size, changed), size, common))
         else:
-            plan[n] = (given, experiment_config(_at_size(given, size, given_here), size))
+            plan[n] = (given, experiment_config(_at_size(given, size, changed | common), size))
             experiment_conditions(plan[n][1])
     return plan
 
