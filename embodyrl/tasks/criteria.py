@@ -6,7 +6,9 @@ of "the nominal Go2 walks" that training stops on and the honest evaluation chec
     criteria:
       nominal_forward: {survival: ">= 0.95", vx: ">= 0.25"}
 
-Rules are ``"<op> <threshold>"`` strings (checked by ``embodyrl.eval.conditions``).
+Rules are ``"<op> <threshold>"`` strings (checked by ``embodyrl.eval.conditions``). A set may
+name another set instead (``criteria: nominal_commands``: the nominal card checks the walking
+criteria without a second copy of them).
 """
 
 from __future__ import annotations
@@ -34,6 +36,9 @@ def set_criteria(name: str, directory: str | Path = CONDITIONS_DIR) -> dict[str,
     )
     path = files.get(name) if isinstance(name, str) else None
     criteria = (yaml.safe_load(path.read_text()) or {}).get("criteria") if path else None
+    if isinstance(criteria, str) and criteria in files:  # ``criteria: <set>``: that set's
+        path = files[criteria]  # one step only: the named set holds the rules themselves
+        criteria = (yaml.safe_load(path.read_text()) or {}).get("criteria")
     if not isinstance(criteria, Mapping) or not criteria:
         raise ValueError(
             f"condition set {name!r} has no criteria; sets with criteria: {with_criteria}"

@@ -73,6 +73,7 @@ def test_the_walking_criteria_are_the_nominal_sets_and_unknown_sets_are_named():
     with pytest.raises(ValueError, match="'nope' has no criteria"):
         set_criteria("nope")
     assert named_criteria(WALKING) == walking  # criteria=nominal_commands on the command line
+    assert set_criteria("nominal_policy") == walking  # the nominal card names the walking set
     assert named_criteria({"nominal": {"survival": ">= 0.5"}}) == {
         "nominal": {"survival": ">= 0.5"}
     }
@@ -162,3 +163,13 @@ def test_make_train_is_the_nominal_preset_with_both_stops():
     assert cfg.max_minutes == 15 and cfg.stop_at_criteria and cfg.eval.criteria == WALKING
     with initialize_config_dir(config_dir=str(REPO / "configs"), version_base="1.3"):
         assert compose("ppo_urma").max_minutes == 15  # the recipe's own default cap
+
+
+def test_a_set_naming_another_sets_criteria_gets_them_and_a_loop_is_refused(tmp_path):
+    (tmp_path / "rules.yaml").write_text("criteria:\n  nominal: {survival: '>= 0.5'}\n")
+    (tmp_path / "card.yaml").write_text("criteria: rules\n")
+    (tmp_path / "a.yaml").write_text("criteria: b\n")
+    (tmp_path / "b.yaml").write_text("criteria: a\n")
+    assert set_criteria("card", tmp_path) == {"nominal": {"survival": ">= 0.5"}}
+    with pytest.raises(ValueError, match="'a' has no criteria"):
+        set_criteria("a", tmp_path)
