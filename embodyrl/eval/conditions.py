@@ -124,6 +124,11 @@ def _evaluate(
     return results
 
 
+#: A card's GIF: every 4th control step at 240 x 180 keeps 5 s under the 1 MB budget.
+CARD_EVERY = 4
+CARD_FRAME = {"width": 240, "height": 180}
+
+
 def record_condition_videos(
     policy: TensorDictModuleBase,
     conditions: Sequence[Condition | str | Mapping[str, Any]],
@@ -136,7 +141,8 @@ def record_condition_videos(
     description: Any = TRUE,
 ) -> list[Path]:
     """A GIF per condition (``out_dir/<name>.gif``, real time) of trial 0 of the deterministic
-    policy; needs headless OpenGL (see :mod:`embodyrl.eval.video`)."""
+    policy; needs headless OpenGL (see :mod:`embodyrl.eval.video`). Sized for a model card:
+    240 x 180, every 4th control step (12.5 fps), about 0.65 MB for 5 s."""
     conds = as_conditions(conditions)
     out = Path(out_dir)
     if conds:
@@ -145,8 +151,9 @@ def record_condition_videos(
     paths = []
     for cond in conds:
         env = make_condition_env(cond, 1, seed, env_cfg, band)
-        frames = record_episode(env, fed, num_steps, every=2)
-        paths.append(write_gif(frames, out / f"{cond.name}.gif", fps=playback_fps(env, every=2)))
+        frames = record_episode(env, fed, num_steps, every=CARD_EVERY, **CARD_FRAME)
+        fps = playback_fps(env, every=CARD_EVERY)
+        paths.append(write_gif(frames, out / f"{cond.name}.gif", fps=fps))
         env.close()
     return paths
 

@@ -193,8 +193,10 @@ def render_card(out_dir: str | Path, state: Mapping[str, Any] | None = None) -> 
         + ("an inference checkpoint (weights, model and env config; `init_from=` it to train on)"
            if source else "a training checkpoint (`resume=` it to continue training)"),
         *([f"- converted from `{source['path']}` (sha256 `{source['sha256'][:12]}`, md5 "
-           f"`{source.get('md5', '?')[:12]}`): the evaluation below ran on that file, whose "
-           "actions this one reproduces exactly"] if source else []),
+           f"`{source.get('md5', '?')[:12]}`), whose actions this one reproduces exactly; the "
+           "evaluation below ran on "
+           + ("that file" if protocol.get("checkpoint_sha256") in (None, source["sha256"])
+              else "this one")] if source else []),
         *[f"- trained at commit `{c}`" for c in dict.fromkeys(state.get("commits", []))],
         f"- exported at commit `{evaluation.get('exported_at', protocol.get('commit', '?'))}`",
         f"- frames: {c['frames']:,} in {c['iteration']} PPO iterations (last stage)",

@@ -75,10 +75,10 @@ def test_frames_follow_the_chosen_env(fake_renderer):
 def test_condition_videos_are_gifs(monkeypatch, tmp_path):
     monkeypatch.setattr(video_mod.mujoco, "Renderer", ByteRenderer)
     env = make_condition_env("payload_5kg", 1, seed=0)
-    paths = record_condition_videos(policy_for(env), ["payload_5kg"], tmp_path, num_steps=6)
+    paths = record_condition_videos(policy_for(env), ["payload_5kg"], tmp_path, num_steps=12)
     assert paths == [tmp_path / "payload_5kg.gif"]
-    with Image.open(paths[0]) as gif:
-        assert gif.n_frames == 3 and gif.info["duration"] == 40  # every 2nd step of 20 ms
+    with Image.open(paths[0]) as gif:  # a card's size: every 4th step of 20 ms, 240 x 180
+        assert gif.n_frames == 3 and gif.info["duration"] == 80 and gif.size == (240, 180)
 
 
 def test_no_gl_is_a_clear_error(monkeypatch):
