@@ -20,7 +20,7 @@ from embodyrl.reports.identifiability import identifiability_lines
 from embodyrl.reports.paper_experiments import paper_experiment_lines
 from embodyrl.reports.tables import (
     comparison_table,
-    criteria_lines,
+    criteria_sentence,
     failed_criteria,
     markdown_table,
     protocol_line,
@@ -76,7 +76,6 @@ def results_page(root: str | Path) -> list[str]:
     """The whole of docs/results.md (``root``: the artifacts folder)."""
     root = Path(root)
     base = _read(root / "base_policy" / "eval.json")
-    nominal = _read(root / "nominal_policy" / "eval.json")
     paper = root / PAPER_EVAL
     lines = [
         "# Results",
@@ -96,7 +95,7 @@ def results_page(root: str | Path) -> list[str]:
     ]
     lines += _section(
         "Base policy: told the truth (Oracle) against the canonical Go2 (No Adaptation)",
-        [*comparison_table(base["results"]), "", *criteria_lines(base.get("criteria", {}))],
+        [*comparison_table(base["results"]), "", criteria_sentence(base.get("criteria", {}))],
         protocol_line(base.get("protocol")),
     )
     if (paper / "adaptation.json").is_file():
@@ -122,9 +121,4 @@ def results_page(root: str | Path) -> list[str]:
             "What one step of the policy's own state already names (identifiability)",
             identifiability_lines(_read(paper / "identifiability.json")),
         )
-    lines += _section(
-        "Nominal policy: Oracle against No Adaptation",
-        [*comparison_table(nominal["results"]), "", *criteria_lines(nominal.get("criteria", {}))],
-        protocol_line(nominal.get("protocol")),
-    )
     return lines + benchmark_lines(root / "benchmarks")

@@ -154,6 +154,20 @@ def criteria_lines(verdicts: Mapping[str, Any]) -> list[str]:
     return lines
 
 
+def criteria_sentence(verdicts: Mapping[str, Any]) -> str:
+    """The criteria in one line: ``Criteria met: 11 of 12. a 1.000 (>= 0.95); **b: FAIL**
+    0.100 (>= 0.2); ...`` (a results page's compact form of :func:`criteria_lines`)."""
+    parts, met = [], 0
+    for key, v in verdicts.items():
+        passed = bool(v["passed"]) if isinstance(v, Mapping) else bool(v)
+        met += passed
+        head = key if passed else f"**{key}: FAIL**"
+        if isinstance(v, Mapping):
+            head += f" {_num(v['value'], '.3f')} ({v['op']} {v['threshold']:g})"
+        parts.append(head)
+    return f"Criteria met: {met} of {len(parts)}. " + "; ".join(parts) + "."
+
+
 def failed_criteria(verdicts: Mapping[str, Any]) -> list[str]:
     """Names of the criteria that failed."""
     return [k for k, v in verdicts.items() if not (v["passed"] if isinstance(v, Mapping) else v)]
@@ -181,6 +195,7 @@ __all__ = [
     "command_cell",
     "comparison_table",
     "criteria_lines",
+    "criteria_sentence",
     "detail_table",
     "estimate_table",
     "failed_criteria",

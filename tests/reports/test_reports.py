@@ -175,3 +175,16 @@ def test_an_adaptive_row_adds_its_columns_and_its_estimate_table():
     gains = {**explicit, "estimate_rmse_kp": 0.1}
     with_gains = estimate_table({"fr_leg_0.3": {"adaptive": gains}})
     assert with_gains[0].endswith("| joint RMSE (all) | kp | range max |")
+
+
+def test_criteria_in_one_sentence_count_and_mark_the_failures():
+    from embodyrl.reports.tables import criteria_sentence
+
+    verdicts = {
+        "nominal/survival": {"value": 0.97, "op": ">=", "threshold": 0.95, "passed": True},
+        "nominal/vx": {"value": 0.1, "op": ">=", "threshold": 0.25, "passed": False},
+    }
+    text = criteria_sentence(verdicts)
+    assert text.startswith("Criteria met: 1 of 2.")
+    assert "nominal/survival 0.970 (>= 0.95)" in text
+    assert "**nominal/vx: FAIL** 0.100 (>= 0.25)" in text
