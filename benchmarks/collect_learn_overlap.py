@@ -24,19 +24,15 @@ import tempfile
 import time
 
 import torch
-from hydra import compose, initialize_config_dir
 
 from embodyrl.reports.benchmarks import target, write_record
-
-CONFIG_DIR = __file__.rsplit("/benchmarks/", 1)[0] + "/configs"
+from embodyrl.training.pipeline import hydra_compose
 
 
 def _trainer(overrides: list[str], run_dir: str):
     from embodyrl.training.ppo import PPOTrainer
 
-    with initialize_config_dir(CONFIG_DIR, version_base="1.3"):
-        cfg = compose("ppo_urma", overrides=overrides)
-    return PPOTrainer(cfg, run_dir)
+    return PPOTrainer(hydra_compose("ppo_urma", overrides), run_dir)
 
 
 def _pin(core: int) -> None:

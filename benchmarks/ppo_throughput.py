@@ -25,12 +25,10 @@ import time
 from dataclasses import dataclass
 
 import torch
-from hydra import compose, initialize_config_dir
 
 from embodyrl.reports.benchmarks import target, write_record
+from embodyrl.training.pipeline import hydra_compose
 from embodyrl.training.ppo import PPOTrainer
-
-CONFIG_DIR = __file__.rsplit("/benchmarks/", 1)[0] + "/configs"
 
 
 def env_only_fps(trainer: PPOTrainer, steps: int) -> float:
@@ -112,10 +110,9 @@ class Measured:
 def measure(overrides: list[str], iterations: int, bf16: bool = True) -> Measured:
     """Every number of the module docstring for the recipe config with ``overrides``
     (``bf16=False``: without the bfloat16 learner step, slow where the CPU lacks it)."""
-    with initialize_config_dir(CONFIG_DIR, version_base="1.3"):
-        cfg = compose("ppo_urma", overrides=overrides)
     with tempfile.TemporaryDirectory() as run_dir:
-        trainer = PPOTrainer(cfg, run_dir)
+        trainer = PPOTrainer(hydra_compose("ppo_urma", overrides), run_dir)
+        cfg = trainer.cfg
         env_fps = env_only_fps(trainer, cfg.steps_per_env * 2)
         e2e_fps, collect_fps, learn_s = ppo_fps(trainer, iterations)
         with torch.no_grad():

@@ -51,6 +51,11 @@ def dataclass_from_dict(cls: type[T], values: Mapping[str, Any] | None, where: s
 SIZES = ("full", "smoke")
 
 
+def refuse_experiment_value(key: str, value: Any, allowed: str) -> None:
+    """Raise the ``ValueError`` every experiment config gives for a bad ``experiment.<key>``."""
+    raise ValueError(f"experiment.{key}={value!r} is not allowed: use {allowed}")
+
+
 def spec_at_size(spec: Mapping[str, Any] | None, size: str, cls: type) -> dict[str, Any]:
     """An experiment file's contents at ``size``: at ``smoke`` its ``smoke:`` block of
     overrides applied; every key checked against the fields of dataclass ``cls`` (a
@@ -58,7 +63,7 @@ def spec_at_size(spec: Mapping[str, Any] | None, size: str, cls: type) -> dict[s
     spec = dict(to_plain(spec) or {})
     smoke = spec.pop("smoke", None) or {}
     if size not in SIZES:
-        raise ValueError(f"experiment.size={size!r} is not allowed: use full or smoke")
+        refuse_experiment_value("size", size, "full or smoke")
     if size == "smoke":
         spec.update(smoke)
     known = {f.name for f in dataclasses.fields(cls)}

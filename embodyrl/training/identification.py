@@ -18,6 +18,7 @@ from typing import Any
 
 import torch
 
+from embodyrl.config_utils import refuse_experiment_value as refuse
 from embodyrl.config_utils import spec_at_size
 from embodyrl.training.adapter_sl import BUDGET
 from embodyrl.training.adapter_sweep import SWEEPS, run_named_sweep
@@ -29,13 +30,9 @@ KIND = "identification"
 DATASET_IN_OUT_DIR = "dataset"  # ``dataset: null`` collects into <out_dir>/dataset
 
 
-def _fail(key: str, value: Any, allowed: str) -> None:
-    raise ValueError(f"experiment.{key}={value!r} is not allowed: use {allowed}")
-
-
 def _strings(key: str, value: Any) -> None:
     if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
-        _fail(key, value, "a list of Hydra override strings")
+        refuse(key, value, "a list of Hydra override strings")
 
 
 @dataclass
@@ -52,31 +49,31 @@ class IdentificationConfig:
 
     def __post_init__(self) -> None:
         if self.kind != KIND:
-            _fail("kind", self.kind, repr(KIND))
+            refuse("kind", self.kind, repr(KIND))
         if self.dataset is not None and not (isinstance(self.dataset, str) and self.dataset):
-            _fail("dataset", self.dataset, "null (<out_dir>/dataset) or a dataset folder")
+            refuse("dataset", self.dataset, "null (<out_dir>/dataset) or a dataset folder")
         _strings("collect", self.collect)
         _strings("train", self.train)
         bad = "out_dir=, dataset= and seed= are set by the experiment"
         for key, given in (("collect", self.collect), ("train", self.train)):
             for item in given:
                 if item.lstrip("+~").split("=")[0] in ("out_dir", "dataset", "seed"):
-                    _fail(key, item, f"other overrides ({bad})")
+                    refuse(key, item, f"other overrides ({bad})")
         tables = self.tables
         if not isinstance(tables, list) or not tables or any(t not in SWEEPS for t in tables):
-            _fail("tables", tables, f"a non-empty list of {sorted(SWEEPS)}")
+            refuse("tables", tables, f"a non-empty list of {sorted(SWEEPS)}")
         if not isinstance(self.budget, Mapping) or set(self.budget) - set(BUDGET):
-            _fail("budget", self.budget, f"a mapping with keys among {list(BUDGET)}")
+            refuse("budget", self.budget, f"a mapping with keys among {list(BUDGET)}")
         if all(self.budget.get(k) is None for k in BUDGET):
-            _fail("budget", self.budget, "max_steps or max_minutes: every variant gets the same")
+            refuse("budget", self.budget, "max_steps or max_minutes: every variant gets the same")
         if not isinstance(self.seed, int) or isinstance(self.seed, bool) or self.seed < 0:
-            _fail("seed", self.seed, "an integer >= 0")
+            refuse("seed", self.seed, "an integer >= 0")
         for key, value in self.budget.items():
             ok = value is None or (
                 isinstance(value, int | float) and not isinstance(value, bool) and value > 0
             )
             if not ok:
-                _fail(f"budget.{key}", value, "null or a number > 0")
+                refuse(f"budget.{key}", value, "null or a number > 0")
 
     def dataset_dir(self, out_dir: str | Path) -> Path:
         """Where the dataset is (or is collected): ``dataset``, else ``<out_dir>/dataset``."""

@@ -15,7 +15,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from embodyrl.config_utils import spec_at_size
+from embodyrl.config_utils import refuse_experiment_value, spec_at_size
 
 KINDS = ("sweeps", "abrupt", "hardware", "gaits")
 MODELS = ("no_adaptation", "explicit", "latent", "oracle", "oracle_all", "implicit")
@@ -123,7 +123,7 @@ class ExperimentConfig:
 
 def _check(key: str, value: Any, ok: bool, allowed: str) -> None:
     if not ok:
-        raise ValueError(f"experiment.{key}={value!r} is not allowed: use {allowed}")
+        refuse_experiment_value(key, value, allowed)
 
 
 def experiment_config(spec: Mapping[str, Any], size: str = "full") -> ExperimentConfig:
