@@ -40,6 +40,9 @@ adapter:                    # embodyrl.modules.adapters.AdapterConfig (CPU-sized
 train:
   batch_size: 128
   lr: 1.0e-3
+  lr_schedule: constant     # constant | cosine: from lr down to min_lr at max_steps
+  min_lr: 0.0
+  loss: mse                 # mse (the paper's: the posterior mean) | l1 (the posterior median)
   weight_decay: 0.0
   max_grad_norm: 1.0
   max_steps: 20000

@@ -6,9 +6,9 @@ dataset serves them in that order, ``select_columns``) and ``body_description``
 [B, 1] (trunk-mass offset / MASS_SCALE). Latent representation: ``joint_latent`` [B, J, L]
 (the frozen E_lat of the adaptable truth, :class:`AdaptableLatent`, by default; of the whole
 true description as stored with ``latent_target="full"``) and the same body description. The
-loss is the MSE of the adapter's normalised output against the normalised targets (joint and
-body terms weighted equally); errors are reported per target group as RMSE, normalised (what
-the loss sees, comparable to the paper's Table I) and in description units.
+loss is the MSE (or L1, ``LOSSES``) of the adapter's normalised output against the normalised
+targets (joint and body terms weighted equally); errors are reported per target group as RMSE,
+normalised (what the loss sees, comparable to the paper's Table I) and in description units.
 """
 
 from __future__ import annotations
@@ -76,10 +76,18 @@ def normalised_errors(adapter: Adapter, batch: TensorDictBase) -> tuple[torch.Te
     return pred_joint - joint_n, pred_body - body_n
 
 
-def normalised_loss(adapter: Adapter, batch: TensorDictBase) -> torch.Tensor:
-    """MSE on normalised targets: mean over joint channels + mean over the body channel."""
+#: Per-element penalties of a normalised error: ``mse`` (the paper's; its minimiser is the
+#: posterior mean) and ``l1`` (the posterior median, which keeps to the likelier of two bodies
+#: a window cannot tell apart instead of answering between them).
+LOSSES = {"mse": lambda e: e.pow(2), "l1": lambda e: e.abs()}
+
+
+def normalised_loss(adapter: Adapter, batch: TensorDictBase, kind: str = "mse") -> torch.Tensor:
+    """The ``kind`` loss (:data:`LOSSES`) on normalised targets: mean over joint channels +
+    mean over the body channel."""
+    penalty = LOSSES[kind]
     err_joint, err_body = normalised_errors(adapter, batch)
-    return err_joint.pow(2).mean() + err_body.pow(2).mean()
+    return penalty(err_joint).mean() + penalty(err_body).mean()
 
 
 class GroupErrors:

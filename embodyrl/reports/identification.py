@@ -14,7 +14,24 @@ from embodyrl.config_utils import to_plain
 from embodyrl.io import atomic_write
 from embodyrl.reports.adapter_sweep import GROUPS, PAPER_TABLE_I, plot_sweep
 
-__all__ = ["identification_rows", "write_identification"]
+__all__ = ["body_columns", "identification_rows", "write_identification"]
+
+
+def body_columns(errors: Mapping[str, Any] | None) -> dict[str, float | None]:
+    """The restricted leg's width RMSE and bias on bodies whose restriction reaches the gait
+    and on those where it cannot, and the trunk-mass RMSE (kg), from a variant's
+    ``body_errors`` (None where it has none)."""
+    by_class = (errors or {}).get("by_class", {})
+    out = {}
+    for klass in ("reaching", "unreached"):
+        width = by_class.get(klass, {}).get("width", {})
+        out[f"width_rmse_{klass}"] = width.get("rmse")
+        out[f"width_bias_{klass}"] = width.get("bias")
+    masses = [c["mass"] for c in by_class.values()]
+    total = sum(m["windows"] for m in masses)
+    pooled = (sum(m["rmse"] ** 2 * m["windows"] for m in masses) / total) ** 0.5 if total else None
+    out["mass_rmse_kg"] = pooled
+    return out
 
 
 def identification_rows(tables: Mapping[str, Mapping[str, Any]]) -> list[dict[str, Any]]:
@@ -29,6 +46,7 @@ def identification_rows(tables: Mapping[str, Mapping[str, Any]]) -> list[dict[st
                    "window": e["adapter"]["window"], "val_rmse_all_norm": rmse.get("all_norm"),
                    "paper_table_i": paper}  # fmt: skip
             row |= {f"val_rmse_{g}_norm": rmse.get(f"{g}_norm") for g in GROUPS}
+            row |= body_columns(e.get("body_errors"))
             row |= {"steps": e["steps"], "minutes": round(e["wall_clock_s"] / 60, 3),
                     "params": e["params"], "stopped": e["stopped"]}  # fmt: skip
             rows.append(row)

@@ -19,6 +19,7 @@ from typing import Any
 
 from embodyrl.checkpoint import load_checkpoint
 from embodyrl.config_utils import dataclass_from_dict
+from embodyrl.data.targets import LOSSES
 from embodyrl.training.config import LoggingConfig, _fail, check_int
 from embodyrl.training.resume import check_resumable, config_for_resume
 
@@ -31,6 +32,7 @@ __all__ = [
 ]
 
 LATEST = "latest.pt"
+LR_SCHEDULES = ("constant", "cosine")
 #: The top-level keys of ``configs/adapter_sl.yaml``.
 TOP_KEYS = ("seed", "run_name", "dataset", "base_policy", "resume", "init_from", "threads",
             "verify", "adapter", "train", "logging")  # fmt: skip
@@ -55,6 +57,16 @@ class AdapterTrainConfig:
     patience: int = 10  # validations without a new best before stopping
     stats_windows: int = 16384  # training windows the target normalisers come from
     device: str = "cpu"  # where the adapter and its batches live: cpu, cuda or cuda:K
+    lr_schedule: str = "constant"  # constant | cosine (from lr to min_lr over max_steps)
+    min_lr: float = 0.0  # cosine: the rate at max_steps
+    loss: str = "mse"  # mse | l1 (embodyrl.data.targets.LOSSES)
+
+    def lr_at(self, step: int) -> float:
+        """The learning rate of step ``step`` (0-based) under ``lr_schedule``."""
+        if self.lr_schedule == "constant":
+            return self.lr
+        done = min(step / self.max_steps, 1.0)
+        return self.min_lr + 0.5 * (self.lr - self.min_lr) * (1.0 + math.cos(math.pi * done))
 
     def __post_init__(self) -> None:
         if not isinstance(self.device, str) or not re.fullmatch(r"cpu|cuda(:\d+)?", self.device):
@@ -75,6 +87,14 @@ class AdapterTrainConfig:
                 raise ValueError(f"train.{name} must be >= 0, got {value!r}")
         if not (_is_real(self.max_grad_norm) and self.max_grad_norm > 0):
             raise ValueError(f"train.max_grad_norm must be > 0, got {self.max_grad_norm!r}")
+        if self.loss not in LOSSES:
+            raise ValueError(f"train.loss must be one of {list(LOSSES)}, got {self.loss!r}")
+        if self.lr_schedule not in LR_SCHEDULES:
+            raise ValueError(
+                f"train.lr_schedule must be one of {list(LR_SCHEDULES)}, got {self.lr_schedule!r}"
+            )
+        if not (_is_real(self.min_lr) and 0 <= self.min_lr <= self.lr):
+            raise ValueError(f"train.min_lr must be in [0, train.lr], got {self.min_lr!r}")
 
 
 def _is_int(value: Any) -> bool:

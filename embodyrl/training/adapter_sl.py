@@ -304,8 +304,10 @@ def _train(cfg: dict, run_dir: Path) -> dict:
         try:
             while progress["step"] < t.max_steps:
                 with interrupts.protected():  # a signal waits for the step (and its validation)
+                    for group in optimizer.param_groups:
+                        group["lr"] = t.lr_at(progress["step"])
                     batch = train.sample(t.batch_size, adapter_cfg.window, gen).to(t.device)
-                    loss = normalised_loss(net, batch)
+                    loss = normalised_loss(net, batch, t.loss)
                     loss_value = loss.item()  # the one host read of a step (a sync on a GPU)
                     if not math.isfinite(loss_value):
                         raise FloatingPointError(

@@ -10,7 +10,10 @@ sha256 from the card, budget, seed, commit) and per variant the best validation 
 target group (:class:`embodyrl.data.targets.GroupErrors`: ``<group>_norm`` normalised, as
 the loss sees it; ``<group>`` in description units; ``all_norm`` over all normalised
 channels), the steps done, the wall-clock of its training calls, the parameter count and
-which budget stopped it (a time budget favours fast encoders: compare ``steps``).
+which budget stopped it (a time budget favours fast encoders: compare ``steps``), and for an
+explicit adapter its errors body by body (:mod:`embodyrl.data.body_errors`: the restricted
+leg's range width and the trunk mass, on bodies whose restriction reaches the gait and on those
+where it cannot).
 
 Resumable: a variant whose run folder holds ``sweep_result.json`` for the same budget is not
 trained again; one stopped midway continues through ``train_adapter``'s resume, with the
@@ -30,7 +33,8 @@ from tqdm import tqdm
 from embodyrl.checkpoint import load_checkpoint
 from embodyrl.config_utils import dataclass_from_dict, to_plain
 from embodyrl.data import dataset_paths
-from embodyrl.data.dataset import CARD
+from embodyrl.data.body_errors import body_errors
+from embodyrl.data.dataset import CARD, EmbodimentDataset
 from embodyrl.io import atomic_write, file_sha256
 from embodyrl.modules.adapters import AdapterConfig, load_adapter
 from embodyrl.provenance import git_commit
@@ -39,6 +43,7 @@ from embodyrl.training.adapter_sl import BEST, BUDGET, LATEST, train_adapter
 __all__ = ["RESULT", "SWEEPS", "WINDOWS", "run_named_sweep", "run_sweep", "sweep_variants"]
 
 RESULT = "sweep_result.json"  # a finished variant's entry, in its run folder
+BODY_STRIDE = 10  # body_errors on every 10th validation window
 STATE = "sweep_state.json"  # wall-clock of the variant's training calls so far
 WINDOWS = (5, 10, 20, 50, 100)
 
@@ -139,6 +144,14 @@ def _entry(result: dict, run_dir: Path, overrides: Mapping, budget: dict, second
     }
 
 
+def _body_errors(run_dir: Path, dataset: str) -> dict:
+    """The best checkpoint's errors on the validation split, body by body
+    (:func:`embodyrl.data.body_errors.body_errors`)."""
+    adapter, _ = load_adapter(run_dir / BEST)
+    val = EmbodimentDataset(dataset_paths(dataset)[0], "val", verify=False)
+    return body_errors(adapter.module, val, stride=BODY_STRIDE)
+
+
 def _protocol(base_cfg: dict, budget: dict) -> dict:
     paths = dataset_paths(base_cfg["dataset"])
     if len(paths) != 1:
@@ -185,6 +198,9 @@ def run_sweep(
         if entry is None or entry.get("budget") != budget:
             result, seconds = _train_variant(cfgs[variant], run_dir, budget)
             entry = _entry(result, run_dir, variants[variant], budget, seconds)
+            _write_json(run_dir / RESULT, entry)
+        if "body_errors" not in entry and cfgs[variant]["adapter"]["representation"] == "explicit":
+            entry["body_errors"] = _body_errors(run_dir, base_cfg["dataset"])
             _write_json(run_dir / RESULT, entry)
         data["variants"][variant] = entry
         stopped = {e["stopped"] for e in data["variants"].values()}

@@ -229,11 +229,40 @@ def test_dataset_mismatches_are_named(tiny_dataset, tmp_path):
         ("eval_every", 2.5, r"train.eval_every must be an integer >= 1, got 2.5"),
         ("max_minutes", 0, r"train.max_minutes must be > 0 or null, got 0"),
         ("lr", -1.0, r"train.lr must be >= 0, got -1.0"),
+        ("lr_schedule", "linear", r"train.lr_schedule must be one of \['constant', 'cosine'\]"),
+        ("min_lr", 0.01, r"train.min_lr must be in \[0, train.lr\], got 0.01"),
     ],
 )
 def test_bad_train_settings_are_named(field, value, match):
     with pytest.raises(ValueError, match=match):
         AdapterTrainConfig(**{field: value})
+
+
+def test_the_cosine_schedule_falls_from_lr_to_min_lr_and_constant_stays():
+    cosine = AdapterTrainConfig(lr=1e-3, min_lr=1e-5, max_steps=100, lr_schedule="cosine")
+    assert cosine.lr_at(0) == pytest.approx(1e-3)
+    assert cosine.lr_at(50) == pytest.approx((1e-3 + 1e-5) / 2)
+    assert cosine.lr_at(100) == pytest.approx(1e-5)
+    assert cosine.lr_at(150) == pytest.approx(1e-5)  # a resumed run given fewer steps
+    rates = [cosine.lr_at(k) for k in range(101)]
+    assert all(a >= b for a, b in zip(rates, rates[1:], strict=False))
+    assert AdapterTrainConfig(lr=1e-3, max_steps=100).lr_at(99) == 1e-3
+
+
+def test_a_cosine_run_steps_with_the_schedules_rate(tiny_dataset, tmp_path, monkeypatch):
+    seen = []
+    step = torch.optim.AdamW.step
+
+    def record(self, *args, **kwargs):
+        seen.append(self.param_groups[0]["lr"])
+        return step(self, *args, **kwargs)
+
+    monkeypatch.setattr(torch.optim.AdamW, "step", record)
+    overrides = ["train.lr_schedule=cosine", "train.min_lr=0.0", "train.max_steps=30"]
+    train_adapter(cfg(tiny_dataset, *overrides), tmp_path)
+    expected = AdapterTrainConfig(lr=seen[0], max_steps=30, lr_schedule="cosine")
+    assert seen == pytest.approx([expected.lr_at(k) for k in range(30)])
+    assert seen[-1] < seen[0] / 50
 
 
 def test_unknown_train_key_is_refused_before_any_work(tiny_dataset, tmp_path):

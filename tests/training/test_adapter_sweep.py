@@ -64,6 +64,8 @@ def test_sweep_trains_each_variant_on_one_budget_and_a_rerun_skips_finished(
         assert entry["adapter"]["encoder"] == name and entry["params"] > 0
         assert entry["val_rmse"]["all_norm"] > 0 and entry["val_rmse"]["trunk_mass_norm"] > 0
         assert entry["wall_clock_s"] > 0 and entry["run_dir"] == str(tmp_path / "runs" / name)
+        split = entry["body_errors"]["by_class"]  # the tiny grid: FR 0.0 and 0.1 bodies
+        assert set(split) <= {"reaching", "unreached"} and split["reaching"]["width"]["windows"]
     mtime = (tmp_path / "runs/lstm/best.pt").stat().st_mtime_ns
 
     again = sweep.run_sweep(base(dataset), VARIANTS, tmp_path, budget, name="encoders")

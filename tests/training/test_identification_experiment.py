@@ -48,6 +48,7 @@ def test_smoke_collects_trains_every_encoder_on_one_budget_and_a_rerun_trains_no
     for r in rows:
         assert float(r["paper_table_i"]) == PAPER_TABLE_I[r["encoder"]]
         assert float(r["val_rmse_all_norm"]) > 0 and r["window"] == "20"  # Table I: T = 20
+        assert float(r["width_rmse_reaching"]) > 0 and float(r["mass_rmse_kg"]) > 0
     assert (tmp_path / "encoders.png").stat().st_size > 1000
     trained = {v: (tmp_path / "runs" / v / "latest.pt").stat().st_mtime_ns for v in ENCODERS}
     evaluate(tmp_path)
