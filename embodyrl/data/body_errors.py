@@ -35,10 +35,12 @@ from embodyrl.keys import HISTORY, HISTORY_MASK
 from embodyrl.modules.adapters import Adapter
 
 CLASSES = ("reaching", "unreached", "intact")
-#: The largest joint-limit scale whose restriction reaches the base policy's gait: the
-#: identifiability probe (``artifacts/paper_eval/identifiability.json``) finds FR 0.0-0.2
-#: changing the joint positions in >= 90 % of trials, 0.25 in 19 % and 0.3-0.5 in none.
-REACHING_SCALE = 0.2
+#: The largest joint-limit scale whose restriction reaches the base policy's gait: in the
+#: identifiability probe (``artifacts/paper_eval/identifiability.json``, the canonical
+#: description acting) 20-step windows of the FR leg tell FR 0.1 from the intact robot at 0.93
+#: and a lock at 1.00, but FR 0.15 and 0.2 at chance (0.49-0.50: their limits are touched in
+#: some trials, too rarely for a signature) and FR 0.3-0.5 not at all (bit-identical).
+REACHING_SCALE = 0.1
 
 
 def _leg_widths(params: torch.Tensor, columns: tuple[str, ...]) -> torch.Tensor:

@@ -1,15 +1,18 @@
 """body_errors: an adapter's width and mass errors split by body, on a collected dataset."""
 
+import json
+import re
 from types import SimpleNamespace
 
 import pytest
 import torch
 
-from embodyrl.data.body_errors import body_errors
+from embodyrl.data.body_errors import REACHING_SCALE, body_errors
 from embodyrl.data.dataset import EmbodimentDataset
 from embodyrl.envs.description import JOINT_COLUMNS
 from embodyrl.modules.adaptive_policy import canonical_joint_description
 from embodyrl.reports.identification import body_columns
+from tests.data.conftest import ROOT
 
 COLUMNS = ("nominal", "torque_limit", "range_min", "range_max")
 
@@ -77,3 +80,12 @@ def test_the_table_columns_pool_the_mass_rmse_over_classes_by_their_windows():
     assert row["width_rmse_unreached"] is None  # no such bodies
     assert row["mass_rmse_kg"] == pytest.approx(((1.0 + 3 * 4.0) / 4) ** 0.5)
     assert body_columns(None) == dict.fromkeys(row)  # a latent variant: empty columns
+
+
+def test_the_reaching_scale_is_the_probes_largest_identifiable_fr_scale():
+    rows = json.loads((ROOT / "artifacts/paper_eval/identifiability.json").read_text())["rows"]
+    told = {float(k.split("_")[-1]): r["cells"]["q, qdot, prev action / T=20"]["accuracy"]
+            for k, r in rows.items() if re.fullmatch(r"fr_leg_[0-9.]+", k)}  # fmt: skip
+    identifiable = [scale for scale, accuracy in told.items() if accuracy > 0.75]
+    assert max(identifiable) == REACHING_SCALE
+    assert all(told[s] < 0.6 for s in told if s > REACHING_SCALE)
