@@ -103,9 +103,9 @@ def test_resume_continues_exactly_as_the_uninterrupted_run(tiny_dataset, tmp_pat
     assert first["stopped"] == "max_steps" and first["wall_clock_s"] > 0
     losses = []  # the training steps the second session runs
 
-    def counted(net, batch):
+    def counted(net, batch, kind):
         losses.append(batch.batch_size[0])
-        return normalised_loss(net, batch)
+        return normalised_loss(net, batch, kind)
 
     monkeypatch.setattr(adapter_sl, "normalised_loss", counted)
     # only the budget is taken from the new command: the run keeps its own batch size
@@ -345,11 +345,11 @@ def test_a_signal_during_the_recipe_saves_the_step_and_exits_128_plus_it(
 
     steps = []
 
-    def signalled(net, batch):
+    def signalled(net, batch, kind):
         steps.append(batch.batch_size[0])
         if len(steps) == 3:
             os.kill(os.getpid(), signal.SIGTERM)  # held until step 3 is done
-        return normalised_loss(net, batch)
+        return normalised_loss(net, batch, kind)
 
     monkeypatch.setattr(adapter_sl, "normalised_loss", signalled)
     assert run_recipe(cfg(tiny_dataset), tmp_path / "run", []) == 128 + signal.SIGTERM
@@ -485,9 +485,9 @@ def test_a_run_started_from_an_adapter_resumes_from_its_own_weights(
     train_adapter(cfg(tiny_dataset, start, "train.max_steps=10"), tmp_path / "split")
     steps = []
 
-    def counted(net, batch):
+    def counted(net, batch, kind):
         steps.append(1)
-        return normalised_loss(net, batch)
+        return normalised_loss(net, batch, kind)
 
     monkeypatch.setattr(adapter_sl, "normalised_loss", counted)
     train_adapter(cfg(tiny_dataset, start, "train.max_steps=20"), tmp_path / "split")
