@@ -70,7 +70,8 @@ def body_errors(
     batch: int = 2048,
 ) -> dict:
     """The adapter's width and mass errors on ``dataset`` (every ``stride``-th row), by the
-    restricted leg's scale, by mass offset and by class (see the module docstring)."""
+    restricted leg's scale, by mass offset and by class (see the module docstring). The
+    dataset is left serving the adapter's ``columns`` (``select_columns``)."""
     if adapter.cfg.representation != "explicit":
         raise ValueError("body_errors needs an explicit adapter (it compares range estimates)")
     if not 0.0 <= reaching_scale < 1.0:
