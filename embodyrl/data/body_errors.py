@@ -32,7 +32,7 @@ from embodyrl.data.dataset import (
 from embodyrl.embodiment.terms import JOINTS_PER_LEG
 from embodyrl.envs.description import MASS_SCALE
 from embodyrl.keys import HISTORY, HISTORY_MASK
-from embodyrl.modules.adapters import Adapter
+from embodyrl.modules.adapters import Adapter, load_adapter
 
 CLASSES = ("reaching", "unreached", "intact")
 #: The largest joint-limit scale whose restriction reaches the base policy's gait: in the
@@ -122,3 +122,10 @@ def body_errors(
         "by_mass_offset": by_offset,
         "by_class": by_class,
     }
+
+
+def checkpoint_body_errors(checkpoint, dataset_dir, stride: int = 5) -> dict:
+    """:func:`body_errors` of an adapter checkpoint on a dataset folder's validation split."""
+    adapter, _ = load_adapter(checkpoint)
+    val = EmbodimentDataset(dataset_dir, "val", verify=False)
+    return body_errors(adapter.module, val, stride=stride)

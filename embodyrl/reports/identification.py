@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from embodyrl.config_utils import to_plain
+from embodyrl.data.body_errors import CLASSES
 from embodyrl.io import atomic_write
 from embodyrl.reports.adapter_sweep import GROUPS, PAPER_TABLE_I, plot_sweep
 
@@ -23,7 +24,7 @@ def body_columns(errors: Mapping[str, Any] | None) -> dict[str, float | None]:
     ``body_errors`` (None where it has none)."""
     by_class = (errors or {}).get("by_class", {})
     out = {}
-    for klass in ("reaching", "unreached"):
+    for klass in CLASSES[:2]:  # reaching, unreached (intact bodies have no restriction)
         width = by_class.get(klass, {}).get("width", {})
         out[f"width_rmse_{klass}"] = width.get("rmse")
         out[f"width_bias_{klass}"] = width.get("bias")

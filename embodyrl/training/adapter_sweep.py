@@ -33,8 +33,8 @@ from tqdm import tqdm
 from embodyrl.checkpoint import load_checkpoint
 from embodyrl.config_utils import dataclass_from_dict, to_plain
 from embodyrl.data import dataset_paths
-from embodyrl.data.body_errors import body_errors
-from embodyrl.data.dataset import CARD, EmbodimentDataset
+from embodyrl.data.body_errors import checkpoint_body_errors
+from embodyrl.data.dataset import CARD
 from embodyrl.io import atomic_write, file_sha256
 from embodyrl.modules.adapters import AdapterConfig, load_adapter
 from embodyrl.provenance import git_commit
@@ -145,11 +145,8 @@ def _entry(result: dict, run_dir: Path, overrides: Mapping, budget: dict, second
 
 
 def _body_errors(run_dir: Path, dataset: str) -> dict:
-    """The best checkpoint's errors on the validation split, body by body
-    (:func:`embodyrl.data.body_errors.body_errors`)."""
-    adapter, _ = load_adapter(run_dir / BEST)
-    val = EmbodimentDataset(dataset_paths(dataset)[0], "val", verify=False)
-    return body_errors(adapter.module, val, stride=BODY_STRIDE)
+    """The best checkpoint's errors on the validation split, body by body."""
+    return checkpoint_body_errors(run_dir / BEST, dataset_paths(dataset)[0], stride=BODY_STRIDE)
 
 
 def _protocol(base_cfg: dict, budget: dict) -> dict:

@@ -15,16 +15,9 @@ from pathlib import Path
 
 import torch
 
-from embodyrl.data.body_errors import body_errors
-from embodyrl.data.dataset import EmbodimentDataset
-from embodyrl.modules.adapters import load_adapter
+from embodyrl.data.body_errors import checkpoint_body_errors
 
 SCALES = ("0.0", "0.1", "0.2", "0.3", "1.0")
-
-
-def steady(adapter_path: str, dataset: str) -> dict:
-    adapter, _ = load_adapter(adapter_path)
-    return body_errors(adapter.module, EmbodimentDataset(dataset, "val", verify=False))
 
 
 def abrupt(results_path: str) -> dict:
@@ -59,7 +52,8 @@ def main(argv: list[str]) -> None:
     rows = {}
     for name, spec in args.items():
         adapter_path, _, results = spec.partition("@")
-        rows[name] = {"adapter": adapter_path, "steady": steady(adapter_path, dataset)}
+        steady = checkpoint_body_errors(adapter_path, dataset)
+        rows[name] = {"adapter": adapter_path, "steady": steady}
         if results:
             rows[name]["abrupt"] = abrupt(results)
         print(line(name, rows[name]), flush=True)
