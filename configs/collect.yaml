@@ -16,7 +16,8 @@ val_fraction: 0.2         # 8:2 split by trajectory
 exploration: deterministic  # deterministic (the mean action, as in evaluation) | random
 batch_steps: 50           # collector batch length per env (memory only)
 env: {}                   # overrides on the base policy's training env config
-nuisance_terms: null      # null: the base policy's training randomisation, full ranges
+nuisance_terms: null      # null: the base policy's training randomisation, full ranges;
+                          # band: the evaluation band's (Kp/Kd/strength 0.9-1.1, friction 0.7-1.3)
 grid: {}                  # CollectionGrid: joint_limit_scales, trunk_mass_offsets, legs
 threads: null             # MuJoCo threads (default: all cores)
 torch_threads: 1          # policy inference at this batch gains nothing from more, and on a

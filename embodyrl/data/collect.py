@@ -4,7 +4,8 @@ Trajectories run in chunks of ``num_envs`` parallel envs (a fresh env per chunk,
 the chunk's first trajectory id, so a chunk's data does not depend on what ran before it).
 Each env holds one trajectory's grid embodiment (:class:`~embodyrl.data.grid.CollectionGrid`)
 with the nuisance terms of the base policy's training (friction, gains, strength, pushes,
-gravity, offsets, initial pose, sensor noise) drawn from their full ranges; a robot that falls
+gravity, offsets, initial pose, sensor noise) drawn from their full ranges, or with those of
+the evaluation band (``nuisance_terms="band"``); a robot that falls
 is reset and goes on in the same embodiment. A finished chunk is written and recorded before
 the next starts, so Ctrl-C or a kill loses only the chunk in flight and a rerun continues.
 A collection holds its folder's lock (:class:`~embodyrl.locks.FolderLock`) from start to end:
@@ -67,9 +68,12 @@ from embodyrl.modules.urma import split_actor
 from embodyrl.provenance import git_commit
 from embodyrl.robots.go2 import constants as go2
 from embodyrl.signals import safe_stderr
+from embodyrl.tasks.band import EvaluationBand
 from embodyrl.tasks.factory import make_env
 
 POLICIES = ("oracle", "adaptive")
+#: ``nuisance_terms`` by name: the evaluation band's ranges (``EvaluationBand.as_terms``).
+BAND = "band"
 EXPLORATION = {"deterministic": ExplorationType.DETERMINISTIC, "random": ExplorationType.RANDOM}
 #: Config fields that define the data; a rerun into the same directory must keep them.
 IDENTITY = ("trajectories", "steps", "seed", "val_fraction", "grid", "policy", "env",
@@ -92,7 +96,7 @@ class CollectConfig:
     exploration: str = "deterministic"
     batch_steps: int = 50  # collector frames per env and batch (memory only)
     env: dict = field(default_factory=dict)  # overrides on the base policy's training env
-    nuisance_terms: dict | None = None  # None: the base policy's training terms
+    nuisance_terms: dict | str | None = None  # None: the base policy's training terms; BAND
     grid: dict = field(default_factory=dict)  # CollectionGrid fields
     threads: int | None = None
 
@@ -103,6 +107,11 @@ class CollectConfig:
             raise ValueError("policy='adaptive' needs adapter=<adapter checkpoint>")
         if self.exploration not in EXPLORATION:
             raise ValueError(f"exploration {self.exploration!r} is not one of {list(EXPLORATION)}")
+        if isinstance(self.nuisance_terms, str) and self.nuisance_terms != BAND:
+            raise ValueError(
+                f"nuisance_terms {self.nuisance_terms!r} is not {BAND!r} (the evaluation band), "
+                "a mapping of terms or null (the base policy's training terms)"
+            )
         for name in ("trajectories", "steps", "num_envs", "batch_steps"):
             if int(getattr(self, name)) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
@@ -114,7 +123,9 @@ def training_setup(policy_state: Mapping[str, Any], cfg: CollectConfig) -> tuple
     trained = policy_state.get("config", {})
     env_cfg = {**(to_plain(trained.get("env")) or {}), **cfg.env}
     terms = cfg.nuisance_terms
-    if terms is None:
+    if terms == BAND:
+        terms = EvaluationBand().as_terms()
+    elif terms is None:
         terms = (to_plain(trained.get("randomization")) or {}).get("terms", {}) or {}
     terms = {k: v for k, v in terms.items() if k not in GRID_KEYS}
     return env_cfg, terms

@@ -27,6 +27,7 @@ from embodyrl.embodiment.sampler import TermSampler
 from embodyrl.embodiment.schedule import PHYSICAL_TERMS, ChangeSchedule, EmbodimentChange
 from embodyrl.embodiment.sync_free import SyncFreeRandomization
 from embodyrl.embodiment.terms import (
+    EMBODIMENT_TERMS,
     STATE_TERMS,
     TERM_FIELDS,
     TERM_WIDTH,
@@ -88,7 +89,7 @@ class EmbodimentRandomization(SyncFreeRandomization, Transform):
         curriculum: Curriculum | Mapping[str, Any] | bool | None = None,
         schedule: ChangeSchedule | Iterable[EmbodimentChange | Mapping[str, Any]] | None = None,
         mid_episode_prob: float = 0.0,
-        mid_episode_terms: Sequence[str] = ("joint_limit_scale", "trunk_mass_offset"),
+        mid_episode_terms: Sequence[str] = EMBODIMENT_TERMS,
         seed: int | None = None,
     ) -> None:
         super().__init__()

@@ -92,6 +92,9 @@ _DEFAULTS: dict[str, tuple[Term, int]] = {
 TERM_NAMES: tuple[str, ...] = tuple(_DEFAULTS)
 """All term names, in sampling order."""
 
+#: The terms that make the body the adapter identifies; the others are nuisance.
+EMBODIMENT_TERMS: tuple[str, ...] = ("joint_limit_scale", "trunk_mass_offset")
+
 TERM_WIDTH: dict[str, int] = {k: w for k, (_, w) in _DEFAULTS.items()}
 """Slots per env of each term: legs (4), joints (12), axes (3 or 2) or one value."""
 
@@ -311,6 +314,7 @@ def make_terms(overrides: Mapping[str, Any] | None = None) -> dict[str, Term]:
 
 
 __all__ = [
+    "EMBODIMENT_TERMS",
     "JointLimitTerm",
     "PushTerm",
     "STATE_TERMS",

@@ -198,15 +198,33 @@ def _dataset_lines(path: str, data: Mapping[str, Any]) -> list[str]:
         ),
         f"  - grid: joint-limit scales {grid['joint_limit_scales']} x trunk-mass offsets "
         f"{grid['trunk_mass_offsets_kg']} kg, legs {grid['legs']}; {grid['rule']}",
+        _nuisance_line(data),
+        *[f"  - collected at commit `{c}`" for c in data.get("commits", [])],
+    ]
+
+
+def _nuisance_line(data: Mapping[str, Any]) -> str:
+    """How the dataset drew its nuisance terms: the evaluation band's ranges, or the embodiment
+    randomisation's with the overrides named."""
+    terms = data["nuisance_terms"]
+    if data["config"].get("nuisance_terms") == "band":
+        ranges = [
+            f"{k} {v['range'][0]:g}-{v['range'][1]:g}" for k, v in terms.items() if "range" in v
+        ]
+        off = [k for k, v in terms.items() if v.get("enabled") is False]
+        return (
+            f"  - nuisance terms: the evaluation band's ranges ({', '.join(ranges)}); "
+            f"off: {', '.join(off) or 'none'}"
+        )
+    return (
         "  - nuisance terms (friction, gains, strength, pushes, gravity, offsets): the embodiment "
         "randomisation's defaults at full range (no curriculum)"
         + (
-            "; overridden: " + ", ".join(f"`{k}`" for k in data["nuisance_terms"])
-            if data["nuisance_terms"]
+            "; overridden: " + ", ".join(f"`{k}`" for k in terms)
+            if terms
             else "; the base policy's training config overrides none of them"
-        ),
-        *[f"  - collected at commit `{c}`" for c in data.get("commits", [])],
-    ]
+        )
+    )
 
 
 def _eval_lines(out: Path, evaluation: Mapping[str, Any]) -> list[str]:

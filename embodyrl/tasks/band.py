@@ -13,10 +13,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields
+from typing import Any
 
 import torch
 
-from embodyrl.embodiment.terms import TERM_NAMES, TERM_WIDTH, check_value
+from embodyrl.embodiment.terms import EMBODIMENT_TERMS, TERM_NAMES, TERM_WIDTH, check_value
 
 _DEG = math.pi / 180.0
 
@@ -56,6 +57,21 @@ class EvaluationBand:
         """The term names the band draws, in draw order."""
         names = {f.name for f in fields(EvaluationBand)} - {"sensor_noise", "pushes"}
         return tuple(n for n in TERM_NAMES if n in names)
+
+    def as_terms(self) -> dict[str, dict[str, Any]]:
+        """The band as overrides of the randomisation's default terms, e.g. to collect adapter
+        data with the nuisance an evaluation draws: its ranges (``{"range": [low, high]}``),
+        pushes as the band says, and every other nuisance term off (gravity offset); the
+        embodiment's own terms (joint-limit scale, trunk-mass offset) are left to the caller."""
+        terms: dict[str, dict[str, Any]] = {}
+        for name in TERM_NAMES:
+            if name in self.ranges():
+                terms[name] = {"range": list(getattr(self, name))}
+            elif name == "push":
+                terms[name] = {"enabled": self.pushes}
+            elif name not in EMBODIMENT_TERMS:
+                terms[name] = {"enabled": False}
+        return terms
 
     def draw(self, num_trials: int, seed: int) -> dict[str, torch.Tensor]:
         """Per-trial values {term: [num_trials, width]} from a generator seeded with ``seed``."""

@@ -11,8 +11,10 @@ from tensordict import TensorDict
 from embodyrl.data import CollectConfig, Collection
 from embodyrl.data.collect import step_rows, training_setup
 from embodyrl.data.dataset import CARD, STORED_COLUMNS
+from embodyrl.embodiment.terms import EMBODIMENT_TERMS, make_terms
 from embodyrl.envs.description import ADAPTABLE_COLUMNS, JOINT_COLUMNS
 from embodyrl.keys import BODY_DESCRIPTION, HISTORY, JOINT_DESCRIPTION, STEP_COUNT
+from embodyrl.tasks.band import EvaluationBand
 from tests.data.conftest import tiny_config
 
 TINY_ENV = {"episode_length": 10}
@@ -27,6 +29,7 @@ TINY_ENV = {"episode_length": 10}
         ("steps", 0, r"^steps must be >= 1, got 0$"),
         ("num_envs", -2, r"^num_envs must be >= 1, got -2$"),
         ("batch_steps", 0, r"^batch_steps must be >= 1, got 0$"),
+        ("nuisance_terms", "narrow", r"^nuisance_terms 'narrow' is not 'band' \(the evaluation"),
     ],
 )
 def test_a_bad_config_value_is_named(field, value, message):
@@ -53,6 +56,22 @@ def test_the_training_setup_is_the_base_policys_with_the_overrides_and_no_grid_t
     assert training_setup({}, CollectConfig()) == ({}, {})  # a policy with no recorded config
     nothing = {"config": {"env": None, "randomization": {"terms": None}}}
     assert training_setup(nothing, CollectConfig()) == ({}, {})
+
+
+def test_band_nuisance_is_the_evaluation_bands_ranges_with_the_other_nuisance_off():
+    trained = {"randomization": {"terms": {"friction": [0.5, 1.0]}}}
+    _, terms = training_setup({"config": trained}, CollectConfig(nuisance_terms="band"))
+    band = EvaluationBand()
+    assert {k: tuple(v["range"]) for k, v in terms.items() if "range" in v} == {
+        name: getattr(band, name) for name in band.ranges()
+    }
+    assert terms["push"] == {"enabled": False} and terms["gravity_offset"] == {"enabled": False}
+    assert not set(terms) & set(EMBODIMENT_TERMS)  # the grid sets the body
+    made = make_terms(terms)  # what the collection's randomisation draws from
+    assert not made["gravity_offset"].enabled and not made["push"].enabled
+    assert made["kp_scale"].range == (0.9, 1.1) and made["friction"].range == (0.7, 1.3)
+    pushing = EvaluationBand(pushes=True).as_terms()
+    assert pushing["push"] == {"enabled": True}
 
 
 def test_step_rows_are_the_newest_frame_and_the_truth_of_the_state():

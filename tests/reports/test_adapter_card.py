@@ -22,6 +22,7 @@ from embodyrl.reports.adapter_card import (
     render_adapter_card,
     target_line,
 )
+from embodyrl.tasks.band import EvaluationBand
 from embodyrl.training.adapter_sl import train_adapter
 from tests.data.conftest import ROOT, tiny_config
 from tests.data.test_adapter_sl_training import _one_thread  # noqa: F401 (autouse: one thread)
@@ -79,6 +80,18 @@ def test_rerender_is_idempotent_and_uses_only_the_folder(run, tmp_path):
     renamed = first.replace("# a\n", "# b\n", 1)
     renamed = renamed.replace('"base_policy", "a")', '"base_policy", "b")')
     assert render_adapter_card(moved).read_text() == renamed  # the folder's name only
+
+
+def test_the_dataset_lines_say_which_nuisance_the_data_drew(run, tmp_path):
+    text = export_adapter(run, tmp_path).read_text()
+    assert "the embodiment randomisation's defaults at full range" in text
+    data = json.loads((tmp_path / "dataset_card.json").read_text())
+    data["config"]["nuisance_terms"] = "band"
+    data["nuisance_terms"] = EvaluationBand().as_terms()
+    (tmp_path / "dataset_card.json").write_text(json.dumps(data))
+    text = render_adapter_card(tmp_path).read_text()
+    assert "nuisance terms: the evaluation band's ranges (" in text and "kp_scale 0.9-1.1" in text
+    assert "off: gravity_offset, push" in text and "at full range" not in text
 
 
 def test_eval_json_without_an_adaptive_row_is_said(run, tmp_path):
