@@ -7,6 +7,10 @@ until the episode ends (its failing step, else the last step rolled out). The co
 time is ``(i - k) * dt``; an env that never settles counts as infinite; an env that failed
 before the change has no time (NaN) and is left out. Summaries use nearest-rank percentiles
 (so infinite times stay infinite instead of turning into NaN).
+
+The paper's figure shows the estimate averaged over trials; :func:`mean_trace_settling` applies
+the same rule to that mean trace. It is the kinder reading (per-env noise averages out) and is
+reported beside the per-env times, never instead of them.
 """
 
 from __future__ import annotations
@@ -48,6 +52,24 @@ def convergence_times(
     return torch.where(end <= index, torch.full_like(times, math.nan), times)
 
 
+def mean_trace_settling(
+    estimate_mean: list[float], truth_mean: list[float], dt: float, tolerance: float = TOLERANCE
+) -> float:
+    """Seconds from the change to settling of the trials' mean estimate against their mean
+    truth (the rule of :func:`convergence_times`); the change is the truth's largest step."""
+    est, truth = torch.tensor([estimate_mean]), torch.tensor(truth_mean)
+    if est.shape[1] != truth.shape[0] or truth.shape[0] < 2:
+        raise ValueError(
+            f"mean traces must be equally long and >= 2 steps: {est.shape[1]} and {truth.shape[0]}"
+        )
+    index = int((truth[1:] - truth[:-1]).abs().argmax())
+    if index >= truth.shape[0] - 2:
+        raise ValueError(f"the truth changes at its last steps ({index}): nothing to settle")
+    times = convergence_times(est, truth[index : index + 1], truth[index + 1 : index + 2],
+                              index, dt, tolerance=tolerance)  # fmt: skip
+    return float(times[0])
+
+
 def nearest_rank(values: list[float], q: float) -> float:
     """The nearest-rank ``q``-th percentile (0 < q <= 100) of ``values``."""
     ordered = sorted(values)
@@ -67,4 +89,10 @@ def summarize_convergence(times: torch.Tensor) -> dict[str, Any]:
     }
 
 
-__all__ = ["TOLERANCE", "convergence_times", "nearest_rank", "summarize_convergence"]
+__all__ = [
+    "TOLERANCE",
+    "convergence_times",
+    "mean_trace_settling",
+    "nearest_rank",
+    "summarize_convergence",
+]

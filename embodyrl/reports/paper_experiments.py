@@ -14,6 +14,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+from embodyrl.eval.convergence import mean_trace_settling
 from embodyrl.eval.paired import BELOW, paired_against
 from embodyrl.eval.paper.config import LABELS
 from embodyrl.reports.tables import markdown_table
@@ -92,14 +93,21 @@ def abrupt_lines(tables: Mapping[str, Any], paper: Mapping[str, Any]) -> list[st
                 if conv
                 else "-"
             )
+            mean = (
+                _num(mean_trace_settling(conv["estimate_mean"], conv["truth_mean"], conv["dt"]))
+                if conv
+                else "-"
+            )
             rows.append([cond, LABELS[m], _num(r["alive_at_change"]), _num(after["survival"]),
-                         _ret(after), conv.get("quantity", "-"), settle])  # fmt: skip
+                         _ret(after), conv.get("quantity", "-"), settle, mean])  # fmt: skip
     head = ["condition", "model", "alive at change", "survival after", "return after [95% CI]",
-            "estimate of", "settles in s: median / p90"]  # fmt: skip
+            "estimate of", "settles in s: median / p90", "mean estimate settles in s"]  # fmt: skip
     med, p90 = SETTLE_TARGETS_S
     note = (
         "Settled: the estimate enters and stays within 20 % of the change until the episode "
-        "ends; an env that never does counts as infinite. "
+        "ends; an env that never does counts as infinite. The last column applies the same rule "
+        "to the estimate averaged over the trials, as the paper's figure plots it: kinder, since "
+        "per-env noise averages out, and not a target. "
         f"The paper: {paper.get('abrupt', {}).get('claim', 'converges within 0.4 s')}. "
         f"Targets here: median <= {med} s and p90 <= {p90} s."
     )

@@ -8,7 +8,12 @@ import math
 import pytest
 import torch
 
-from embodyrl.eval.convergence import convergence_times, nearest_rank, summarize_convergence
+from embodyrl.eval.convergence import (
+    convergence_times,
+    mean_trace_settling,
+    nearest_rank,
+    summarize_convergence,
+)
 from embodyrl.eval.srel import GAP, NO_GAP, ORACLE_BELOW, srel_means, srel_point
 
 
@@ -82,3 +87,26 @@ def test_summary_median_p90_and_never_settled():
 def test_a_change_index_outside_the_steps_is_refused():
     with pytest.raises(ValueError, match="change index 9"):
         convergence_times(torch.zeros(2, 10), torch.zeros(2), torch.ones(2), 9, DT)
+
+
+def test_the_mean_trace_settles_where_per_env_noise_averages_out():
+    """Two envs alternate +-0.5 around the new truth (each leaves the band of 0.2 every other
+    step: never settled), in opposite phase, so their mean sits on the truth from the step
+    after the change: the mean trace settles in one step while both envs never do."""
+    truth = [0.0] * 5 + [1.0] * 7  # the change is the largest step, between steps 4 and 5
+    wobble = torch.tensor([0.5 if i % 2 else -0.5 for i in range(7)])
+    est = torch.zeros(2, 12)
+    est[0, 5:], est[1, 5:] = 1.0 + wobble, 1.0 - wobble
+    per_env = convergence_times(est, torch.zeros(2), torch.ones(2), 4, DT)
+    assert torch.isinf(per_env).all()
+    assert mean_trace_settling(est.mean(0).tolist(), truth, DT) == pytest.approx(DT)
+    lagging = [0.0] * 5 + [0.5, 0.7, 0.9] + [1.0] * 4  # inside from step 7 (0.9 is within 0.2)
+    assert mean_trace_settling(lagging, truth, DT) == pytest.approx(3 * DT)
+    assert math.isinf(mean_trace_settling([0.0] * 5 + [0.5] * 7, truth, DT))
+
+
+def test_mean_traces_of_different_lengths_or_a_change_at_the_end_are_refused():
+    with pytest.raises(ValueError, match="equally long and >= 2 steps: 3 and 4"):
+        mean_trace_settling([0.0, 1.0, 1.0], [0.0, 1.0, 1.0, 1.0], DT)
+    with pytest.raises(ValueError, match="the truth changes at its last steps"):
+        mean_trace_settling([0.0, 0.0, 1.0], [0.0, 0.0, 1.0], DT)

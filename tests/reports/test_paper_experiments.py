@@ -42,8 +42,12 @@ def test_hardware_rows_sit_beside_the_papers_numbers(tmp_path):
 
 
 def test_abrupt_settling_against_the_targets(tmp_path):
-    conv = {"quantity": "trunk_mass", "median_s": 0.3, "p90_s": 0.8, "never_settled": 0, "envs": 4}
-    slow = {**conv, "median_s": 0.3, "p90_s": math.inf, "never_settled": 1}
+    traces = {"dt": 0.1, "truth_mean": [0.0] * 3 + [5.0] * 5,  # the mean inside from step 4
+              "estimate_mean": [0.0] * 3 + [2.0, 4.5, 5.2, 4.9, 5.0]}  # fmt: skip
+    conv = {"quantity": "trunk_mass", "median_s": 0.3, "p90_s": 0.8, "never_settled": 0, "envs": 4,
+            **traces}  # fmt: skip
+    slow = {**conv, "median_s": 0.3, "p90_s": math.inf, "never_settled": 1,
+            "estimate_mean": [0.0] * 8}  # fmt: skip
     after = {"survival": 0.75, **{k: v for k, v in row(7.0).items() if k.startswith("return")}}
     results = {
         "payload": {
@@ -53,9 +57,9 @@ def test_abrupt_settling_against_the_targets(tmp_path):
     }
     write(tmp_path, "abrupt", {"results": results, "protocol": {}})
     text = "\n".join(paper_experiment_lines(tmp_path))
-    cells = "| 1.00 | 0.75 | 7.0 [6.0, 8.0] | trunk_mass | 0.30 / 0.80 (0 of 4 never) |"
+    cells = "| 1.00 | 0.75 | 7.0 [6.0, 8.0] | trunk_mass | 0.30 / 0.80 (0 of 4 never) | 0.20 |"
     assert f"| payload | Explicit {cells}" in text
-    assert "0.30 / never (1 of 4 never)" in text
+    assert "0.30 / never (1 of 4 never) | never |" in text
     assert "- payload, Explicit: settling target met" in text
     assert "- fr, Explicit: settling target missed" in text
 
