@@ -2,13 +2,15 @@
 
 python recipes/export_adapter.py runs/adapter_sl/<run> artifacts/adapter_explicit
 python recipes/export_adapter.py runs/adapter_sl/<run> artifacts/adapter_latent --notes "..."
+python recipes/export_adapter.py --pipeline adapter_explicit artifacts/adapter_explicit  # + lineage
 python recipes/export_adapter.py --render artifacts/adapter_explicit   # card only (eval.json)
 python recipes/export_adapter.py --convert runs/adapter_sl/<run>/best.pt adapter.pt \
     --base-policy artifacts/base_policy/policy.pt   # inference file, re-pointed at the policy
 
 Writes ``adapter.pt`` (the inference form of the run's ``best.pt``, :mod:`embodyrl.inference`),
 ``metrics.csv``, ``dataset_card.json``, ``training.json``, ``MODEL_CARD.md`` and
-``learning_curve.png`` (:mod:`embodyrl.reports.adapter_card`).
+``learning_curve.png`` (:mod:`embodyrl.reports.adapter_card`); with ``--pipeline`` also
+``lineage.json`` and the training stages' metrics merged (:mod:`embodyrl.reports.pipeline_lineage`).
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ import argparse
 
 from embodyrl.inference import convert_checkpoint
 from embodyrl.reports.adapter_card import export_adapter, render_adapter_card
+from embodyrl.reports.pipeline_lineage import export_pipeline_adapter
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -25,6 +28,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("out", nargs="?", help="artifact folder to write")
     parser.add_argument("--notes", default="", help="text put at the top of the card")
     parser.add_argument("--render", metavar="DIR", help="only re-render DIR's card from its files")
+    parser.add_argument("--pipeline", metavar="NAME", help="export pipeline NAME's adapter to OUT")
     parser.add_argument("--convert", action="store_true", help="RUN OUT: a checkpoint and a file")
     parser.add_argument("--base-policy", help="--convert: the converted policy it ships with")
     args = parser.parse_args(argv)
@@ -36,6 +40,12 @@ def main(argv: list[str] | None = None) -> None:
         return
     if args.render:
         print(render_adapter_card(args.render))
+        return
+    if args.pipeline:
+        out = args.out or args.run  # OUT alone is the one positional argument
+        if out is None:
+            parser.error("--pipeline NAME needs the output folder")
+        print(export_pipeline_adapter(args.pipeline, out, notes=args.notes))
         return
     if args.run is None or args.out is None:
         parser.error("give the run folder and the output folder (or --render OUT)")

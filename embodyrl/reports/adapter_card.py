@@ -254,6 +254,8 @@ def _headline(evaluation: Mapping[str, Any], chain: Mapping[str, Any] | None) ->
 def _lineage_lines(chain: Mapping[str, Any]) -> list[str]:
     """The stages that built the adapter (data included), as they were run."""
     lines = ["## Lineage (oldest first; the commands as they were run)", ""]
+    if chain.get("rebuild"):
+        lines += [f"Rebuild it from scratch, data included: `{chain['rebuild']}`", ""]
     for stage in chain["stages"]:
         commits = ", ".join(f"`{str(c)[:12]}`" for c in stage.get("commits", [])) or "-"
         lines += [f"- **{stage['stage']}** (commits {commits})", "", "  ```bash",

@@ -4,12 +4,14 @@ stage k (finished stages are not run again); the adapter pipeline runs RMA's sec
 from __future__ import annotations
 
 import contextlib
+import csv
 import json
 
 import pytest
 import torch
 
 from embodyrl.checkpoint import load_checkpoint
+from embodyrl.reports.pipeline_lineage import export_pipeline_adapter, pipeline_stages
 from embodyrl.training.pipeline import (
     PIPELINE_STATE,
     default_runners,
@@ -136,10 +138,37 @@ def test_the_adapter_pipeline_runs_the_second_round_on_the_union(tmp_path):
     spec = {**pipeline_spec("adapter_smoke"), "run_dir": str(tmp_path / "a")}
     best = run_pipeline(spec, progress=lambda _: None)
     assert best == tmp_path / "a" / "4_train_r2" / "best.pt"
-    state = load_checkpoint(best)
+    state = state_r2 = load_checkpoint(best)
     datasets = state["config"]["dataset"]
     assert datasets == [str(tmp_path / "a" / "1_collect_r1"), str(tmp_path / "a" / "3_collect_r2")]
     assert state["config"]["init_from"] == str(tmp_path / "a" / "2_train_r1" / "best.pt")
     card = json.loads((tmp_path / "a" / "3_collect_r2" / "card.json").read_text())
     assert card["config"]["policy"] == "adaptive"
     assert card["adapter"]["path"] == str(tmp_path / "a" / "2_train_r1" / "best.pt")
+    # the export: the last round's adapter, the pipeline's lineage and both rounds' metrics
+    text = export_pipeline_adapter(spec, tmp_path / "shipped").read_text()
+    lineage = json.loads((tmp_path / "shipped" / "lineage.json").read_text())
+    state = json.loads((tmp_path / "a" / PIPELINE_STATE).read_text())
+    assert lineage["rebuild"] == "python recipes/adapter_sl.py pipeline=adapter_smoke"
+    assert lineage["rebuild"] in text
+    assert [s["stage"] for s in lineage["stages"]] == state["stages"]
+    assert [s["command"] for s in lineage["stages"]] == [
+        state["commands"][n] for n in state["stages"]
+    ]
+    collect_r1, train_r1, _, train_r2 = lineage["stages"]
+    assert collect_r1["counts"]["trajectories_finished"] == 10 and collect_r1["commits"]
+    assert train_r2["steps"] == load_checkpoint(tmp_path / "a" / "4_train_r2" / "latest.pt")["step"]
+    assert train_r1["stopped"] and train_r2["folder"] == str(tmp_path / "a" / "4_train_r2")
+    shipped = load_checkpoint(tmp_path / "shipped" / "adapter.pt")
+    assert all(torch.equal(v, state_r2["adapter"][k]) for k, v in shipped["adapter"].items())
+    with open(tmp_path / "shipped" / "metrics.csv") as f:
+        assert {row["stage_index"] for row in csv.DictReader(f)} == {"0", "1"}
+
+
+def test_an_unfinished_or_missing_pipeline_is_refused_by_the_lineage(tmp_path):
+    with pytest.raises(FileNotFoundError, match="is not a pipeline run folder"):
+        pipeline_stages(tmp_path)
+    state = {"stages": ["collect_r1", "train_r1"], "done": ["collect_r1"], "commands": {}}
+    (tmp_path / PIPELINE_STATE).write_text(json.dumps(state))
+    with pytest.raises(ValueError, match=r"unfinished stages \['train_r1'\]: run it to its end"):
+        pipeline_stages(tmp_path)
