@@ -11,13 +11,17 @@ import sys
 from pathlib import Path
 
 import pytest
+import torch
 import yaml
 
+from embodyrl.checkpoint import load_checkpoint
 from embodyrl.eval.paper.config import experiment_config
 from embodyrl.eval.paper.outputs import write_outputs
 from embodyrl.eval.paper.run import condition_groups, make_setup, run_experiment, run_group
 from embodyrl.eval.paper.suite import planned
+from embodyrl.io import file_sha256
 from embodyrl.paths import config_dir
+from embodyrl.zoo import resolve
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -40,7 +44,7 @@ def test_hardware_smoke_writes_the_table_and_resumes_without_rerunning(tmp_path)
     table_md = (tmp_path / "hardware.md").read_text()
     assert "| payload_5kg | Explicit | " in table_md and "Success (norm.)" in table_md
     rows = results["payload_5kg"]
-    assert rows["implicit"] == {"status": "not trained"}
+    assert rows["implicit"]["status"] == "not trained"
     assert rows["explicit"]["trials"] == 2 and "trunk_mass_abs_error_kg" in rows["explicit"]
     norm = json.loads((tmp_path / "results.json").read_text())["normalised"]["payload_5kg"]
     assert max(v["distance_m"] for v in norm.values()) == pytest.approx(1.0)
@@ -50,6 +54,47 @@ def test_hardware_smoke_writes_the_table_and_resumes_without_rerunning(tmp_path)
     again: list[str] = []
     _, resumed, _ = run("hardware", tmp_path, again)
     assert again == [] and resumed == json.loads(json.dumps(results))  # nothing reran
+
+
+def test_a_rerun_with_a_new_adapter_reruns_only_its_pairs_on_the_same_trials(tmp_path):
+    out, adapter = tmp_path / "out", tmp_path / "other_adapter.pt"
+    smoke = {**spec("hardware")["smoke"], "models": ["no_adaptation", "explicit"]}
+    base = {**spec("hardware"), "smoke": smoke}
+
+    def protocol(spec_: dict) -> dict:  # as the recipe writes it
+        return {"experiment": "hardware", "size": "smoke", "config": spec_}
+
+    cfg = experiment_config(base, "smoke")
+    first = run_experiment(make_setup(cfg), out, protocol(base), lambda _: None)
+    pair = first["payload_5kg"]["explicit"]
+    assert pair["source_sha256"]["adapter"] == file_sha256(resolve("adapter_explicit", "adapter"))
+    assert pair["commit"] and first["payload_5kg"]["no_adaptation"]["source_sha256"].keys() == {
+        "policy"
+    }
+    state = load_checkpoint(resolve("adapter_explicit", "adapter"))
+    torch.save({**state, "note": "the same weights, another file"}, adapter)
+    swapped = {**base, "adapters": {"explicit": str(adapter)}}
+    lines: list[str] = []
+    again = run_experiment(
+        make_setup(experiment_config(swapped, "smoke")), out, protocol(swapped), lines.append
+    )
+    assert "1 saved pairs run again" in lines[0] and len(lines) == 2 and "explicit" in lines[1]
+    assert again["payload_5kg"]["no_adaptation"] == first["payload_5kg"]["no_adaptation"]
+    rerun = again["payload_5kg"]["explicit"]
+    assert rerun["source_sha256"]["adapter"] == file_sha256(adapter)
+    assert rerun["trial_returns"] == pair["trial_returns"]  # same weights, same trials
+    only = {**base, "smoke": {**smoke, "models": ["no_adaptation"]}}
+    alone = run_experiment(
+        make_setup(experiment_config(only, "smoke")), out, protocol(only), lines.append
+    )
+    assert set(alone["payload_5kg"]) == {"no_adaptation"}  # the run's own models ...
+    saved = json.loads((out / "partial.json").read_text())["results"]["payload_5kg"]
+    assert saved["explicit"] == rerun  # ... while the file keeps the others
+    seeded = {**base, "seed": 1}
+    with pytest.raises(ValueError, match=r"its trials have seed=2027, this run's 1; use another"):
+        run_experiment(
+            make_setup(experiment_config(seeded, "smoke")), out, protocol(seeded), lambda _: None
+        )
 
 
 def test_sweeps_smoke_reports_s_rel_per_point(tmp_path):

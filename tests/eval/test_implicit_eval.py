@@ -50,7 +50,8 @@ def test_implicit_runs_from_its_checkpoint_in_its_own_env(implicit_file, tmp_pat
 
 def test_without_a_checkpoint_implicit_is_not_trained(tmp_path):
     results = run_experiment(make_setup(hardware()), tmp_path, {"e": 1}, lambda _: None)
-    assert all(rows["implicit"] == {"status": "not trained"} for rows in results.values())
+    assert all(rows["implicit"]["status"] == "not trained" for rows in results.values())
+    assert all(rows["implicit"]["source_sha256"] == {} for rows in results.values())  # no file
 
 
 def test_a_checkpoint_that_is_not_implicit_is_refused():

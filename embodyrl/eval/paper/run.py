@@ -36,10 +36,13 @@ from embodyrl.eval.paper.probes import (
     ChangeRecord,
     FootContact,
 )
+from embodyrl.eval.paper.resume import TRIALS, model_fingerprints, saved_pairs, trial_config
 from embodyrl.eval.rollout import base_go2
 from embodyrl.eval.threads import torch_threads
+from embodyrl.io import atomic_write
 from embodyrl.modules.implicit import is_implicit
 from embodyrl.modules.loading import load_policy
+from embodyrl.provenance import git_commit
 from embodyrl.tasks.band import EvaluationBand
 from embodyrl.tasks.condition_env import change_index, make_condition_env
 from embodyrl.tasks.conditions import Change, Condition, parse_condition, resolve_conditions
@@ -207,19 +210,6 @@ def probe_policy_or_adaptive(setup: Setup, model: str, env) -> tuple[Any, tuple]
     return probe_policy(setup.policy, DESCRIPTION[model], setup.env_cfg), ()
 
 
-def _read_partial(path: Path, protocol: dict) -> dict:
-    if not path.is_file():
-        return {}
-    saved = json.loads(path.read_text())
-    for key, value in protocol.items():
-        if saved.get("protocol", {}).get(key) != value:
-            raise ValueError(
-                f"{path}: protocol.{key} is {saved.get('protocol', {}).get(key)!r}, this run's "
-                f"is {value!r}; use another out_dir or delete it to start again"
-            )
-    return saved.get("results", {})
-
-
 def run_experiment(
     setup: Setup,
     out_dir: str | Path,
@@ -227,12 +217,19 @@ def run_experiment(
     progress: Callable[[str], None] = print,
 ) -> dict[str, dict[str, Any]]:
     """``{condition: {model: result}}`` for every pair, resuming from ``out_dir/partial.json``
-    (written after each env batch); models not yet trained get ``{"status": "not trained"}``."""
+    (written after each env batch; :func:`~embodyrl.eval.paper.resume.saved_pairs` says which
+    saved pairs are kept); models not yet trained get ``{"status": "not trained"}``. Each
+    result records the sha256 of its model's files and the commit it ran at."""
     cfg = setup.cfg
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     path = out / PARTIAL
-    results = _read_partial(path, protocol)
+    fingerprints = model_fingerprints(setup.sources, cfg.models)
+    trials = trial_config(cfg)
+    results, others, rerun = saved_pairs(path, trials, fingerprints)
+    if rerun:
+        progress(f"{path}: {rerun} saved pairs run again (their model's files changed)")
+    commit = git_commit()
     groups = condition_groups(cfg)
     work = [(g, m) for g in groups for m in cfg.models]
     n_pairs = sum(len(g) for g, _ in work)
@@ -249,8 +246,11 @@ def run_experiment(
                 new = run_group(setup, todo, model)
                 done_now += len(todo)
             for name, result in new.items():
+                result.update(source_sha256=fingerprints[model], commit=commit)
                 results.setdefault(name, {})[model] = result
-            path.write_text(json.dumps({"protocol": protocol, "results": results}) + "\n")
+            union = {c: {**others.get(c, {}), **results.get(c, {})} for c in {*others, *results}}
+            body = {"protocol": protocol, TRIALS: trials, "results": union}
+            atomic_write(path, json.dumps(body) + "\n")
             rate = (time.monotonic() - start) / max(done_now, 1)
             left = sum(1 for g, m in work[j + 1 :] for c in g if m not in results.get(c.name, {}))
             what = todo[0].name if len(todo) == 1 else f"{todo[0].name}..{todo[-1].name}"

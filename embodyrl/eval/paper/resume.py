@@ -1,0 +1,84 @@
+"""Which saved (condition, model) pairs a rerun of an experiment keeps.
+
+Every pair records the sha256 of the files its model ran (``source_sha256``: the base policy,
+and the adapter or the implicit policy) and the commit it ran at. A rerun into the same folder
+must share the experiment's trials (its resolved config without the model keys: trials, seed,
+band, conditions, steps); it then keeps a saved pair when the model is still asked for and its files
+are byte-identical, and reruns the others. So replacing one adapter, or adding a model, reruns
+only that model's pairs, on the same trials as the rest.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+from embodyrl.eval.paper.config import ExperimentConfig
+from embodyrl.io import file_sha256
+
+#: Experiment-config keys that say which models run and from which files, not which trials.
+MODEL_KEYS = ("models", "policy", "adapters", "implicit")
+#: The key of ``partial.json`` that holds :func:`trial_config`.
+TRIALS = "trials"
+#: Models that run the base policy with an adapter (the others: told a description).
+ADAPTIVE = ("explicit", "latent")
+
+__all__ = ["MODEL_KEYS", "TRIALS", "model_fingerprints", "saved_pairs", "trial_config"]
+
+
+def trial_config(cfg: ExperimentConfig) -> dict[str, Any]:
+    """``cfg`` without its model keys: what defines the trials every pair of a folder shares."""
+    return {k: v for k, v in dataclasses.asdict(cfg).items() if k not in MODEL_KEYS}
+
+
+def model_fingerprints(sources: Mapping[str, str], models: list[str]) -> dict[str, dict]:
+    """``{model: {role: sha256}}`` of the files each model runs (``sources``: the base policy
+    under ``policy``, adapters and the implicit policy under their model's name)."""
+    sha = {name: file_sha256(path) for name, path in sources.items()}
+    out = {}
+    for model in models:
+        if model == "implicit":
+            out[model] = {"implicit": sha["implicit"]} if "implicit" in sha else {}
+        elif model in ADAPTIVE:
+            out[model] = {"policy": sha["policy"], "adapter": sha[model]}
+        else:
+            out[model] = {"policy": sha["policy"]}
+    return out
+
+
+def saved_pairs(
+    path: Path, trials: Mapping[str, Any], fingerprints: Mapping[str, Mapping[str, str]]
+) -> tuple[dict[str, dict[str, Any]], dict[str, dict[str, Any]], int]:
+    """(pairs kept for this run, pairs of models this run does not ask for, pairs to rerun)
+    from ``path``: a pair of a model in ``fingerprints`` is kept when its files are the same
+    (a "not trained" pair has none: it is kept until the model is trained); the other models'
+    pairs are left as they were saved.
+
+    Raises:
+        ValueError: the saved run's trials differ (the message names the key).
+    """
+    if not path.is_file():
+        return {}, {}, 0
+    saved = json.loads(path.read_text())
+    theirs = saved.get(TRIALS, {})
+    for key in sorted(set(trials) | set(theirs)):
+        if json.dumps(trials.get(key)) != json.dumps(theirs.get(key)):
+            raise ValueError(
+                f"{path}: its trials have {key}={theirs.get(key)!r}, this run's "
+                f"{trials.get(key)!r}; use another out_dir or delete it to start again"
+            )
+    kept: dict[str, dict[str, Any]] = {}
+    others: dict[str, dict[str, Any]] = {}
+    rerun = 0
+    for cond, by_model in saved.get("results", {}).items():
+        for model, result in by_model.items():
+            if model not in fingerprints:
+                others.setdefault(cond, {})[model] = result
+            elif result.get("source_sha256") == fingerprints[model]:
+                kept.setdefault(cond, {})[model] = result
+            else:
+                rerun += 1
+    return kept, others, rerun
