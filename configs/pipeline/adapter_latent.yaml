@@ -5,7 +5,7 @@
 # trajectories rolled out with that adapter in the loop, labelled with the truth, and 10,000
 # more steps on the union of both datasets.
 # Until the band-nuisance latent adapter is evaluated and shipped, artifacts/adapter_latent holds the
-# previous one (full-range nuisance), which this pipeline built at commit fc2ece8.
+# previous one (full-range nuisance), whose recipe is this file at commit fc2ece8.
 #   python recipes/adapter_sl.py pipeline=adapter_latent
 name: adapter_latent
 run_dir: runs/pipelines/adapter_latent
