@@ -3,9 +3,10 @@
 Every pair records the sha256 of the files its model ran (``source_sha256``: the base policy,
 and the adapter or the implicit policy) and the commit it ran at. A rerun into the same folder
 must share the experiment's trials (its resolved config without the model keys: trials, seed,
-band, conditions, steps); it then keeps a saved pair when the model is still asked for and its files
-are byte-identical, and reruns the others. So replacing one adapter, or adding a model, reruns
-only that model's pairs, on the same trials as the rest.
+band, conditions, steps). Of the models it runs, it keeps the saved pairs whose files are
+byte-identical and reruns the others; the pairs of models it does not run stay in the file.
+So replacing one adapter, or adding a model, reruns only that model's pairs, on the same
+trials as the rest.
 """
 
 from __future__ import annotations
