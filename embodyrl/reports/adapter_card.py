@@ -20,6 +20,7 @@ from typing import Any
 import yaml
 
 from embodyrl.checkpoint import load_checkpoint
+from embodyrl.data.collect import BAND
 from embodyrl.data.dataset import CARD
 from embodyrl.data.union import dataset_paths, summed_counts
 from embodyrl.eval.descriptions import ADAPTIVE
@@ -207,7 +208,7 @@ def _nuisance_line(data: Mapping[str, Any]) -> str:
     """How the dataset drew its nuisance terms: the evaluation band's ranges, or the embodiment
     randomisation's with the overrides named."""
     terms = data["nuisance_terms"]
-    if data["config"].get("nuisance_terms") == "band":
+    if data["config"].get("nuisance_terms") == BAND:
         ranges = [
             f"{k} {v['range'][0]:g}-{v['range'][1]:g}" for k, v in terms.items() if "range" in v
         ]

@@ -17,7 +17,7 @@ from embodyrl.data.dataset import CARD
 from embodyrl.provenance import LINEAGE_FILE as LINEAGE
 from embodyrl.reports.adapter_card import export_adapter, render_adapter_card
 from embodyrl.reports.lineage import merge_metrics, write_lineage
-from embodyrl.training.pipeline import PIPELINE_STATE, pipeline_spec
+from embodyrl.training.pipeline import PIPELINE_STATE, pipeline_spec, stage_folder
 
 __all__ = ["export_pipeline_adapter", "pipeline_stages", "write_pipeline_lineage"]
 
@@ -59,7 +59,7 @@ def pipeline_stages(run_dir: str | Path) -> list[dict[str, Any]]:
         raise ValueError(f"pipeline {run} has unfinished stages {undone}: run it to its end first")
     stages = []
     for index, name in enumerate(state["stages"]):
-        folder = run / f"{index + 1}_{name}"
+        folder = stage_folder(run, index, name)
         if (folder / CARD).is_file():
             records = _collect_entry(folder)
         elif (folder / LATEST).is_file():

@@ -109,13 +109,14 @@ def expand_stages(spec: Mapping[str, Any]) -> list[Stage]:
     return stages
 
 
-def _stage_dir(run_dir: Path, index: int, stage: Stage) -> Path:
-    return run_dir / f"{index + 1}_{stage.name}"
+def stage_folder(run_dir: Path, index: int, name: str) -> Path:
+    """The folder of stage ``index`` (from 0) called ``name`` under a pipeline's run folder."""
+    return run_dir / f"{index + 1}_{name}"
 
 
 def _output(run_dir: Path, index: int, stage: Stage) -> Path:
     """The file or folder a finished stage hands on."""
-    d = _stage_dir(run_dir, index, stage)
+    d = stage_folder(run_dir, index, stage.name)
     return {"ppo_urma": d / "checkpoints" / "latest.pt", "collect": d, "adapter_sl": d / "best.pt"}[
         stage.recipe
     ]
@@ -138,7 +139,7 @@ def _inputs(stages: Sequence[Stage], run_dir: Path, stage: Stage, base: str | No
     if base is not None and stage.recipe in ("collect", "adapter_sl"):
         args.append(f"base_policy={base}")
     if stage.recipe == "collect":
-        args.append(f"out_dir={_stage_dir(run_dir, index[stage.name], stage)}")
+        args.append(f"out_dir={stage_folder(run_dir, index[stage.name], stage.name)}")
     return args
 
 
@@ -293,7 +294,7 @@ def run_pipeline(
             progress(f"{head}: done")
             continue
         progress(f"{head}: {stage_command(stage, overrides[i])}")
-        stage_dir = _stage_dir(run_dir, i, stage)
+        stage_dir = stage_folder(run_dir, i, stage.name)
         if not runners[stage.recipe](configs[i], stage_dir):
             progress(f"{head}: stopped before its end; run the same command again to continue")
             return None
