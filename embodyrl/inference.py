@@ -23,6 +23,7 @@ __all__ = [
     "ADAPTER_FORMAT",
     "FORMAT_KEY",
     "POLICY_FORMAT",
+    "checkpoint_digests",
     "convert_checkpoint",
     "is_inference",
     "to_inference",
@@ -93,6 +94,15 @@ def convert_checkpoint(
         inference["base_policy"] = _rebased(inference.get("base_policy") or {}, base_policy)
     save_checkpoint(dst, inference)
     return inference
+
+
+def checkpoint_digests(path: str | os.PathLike, digest=file_sha256) -> set[str]:
+    """``path``'s own digest and, for an inference checkpoint, its training checkpoint's
+    (``digest`` is :func:`~embodyrl.io.file_sha256` or :func:`~embodyrl.io.file_md5`): both name
+    the same weights, so either identifies the policy a result was measured on."""
+    source = load_checkpoint(path).get("converted_from") or {}
+    key = "sha256" if digest is file_sha256 else "md5"
+    return {digest(path), *([source[key]] if source.get(key) else [])}
 
 
 def _rebased(recorded: Mapping[str, Any], base_policy: str | os.PathLike) -> dict[str, Any]:

@@ -21,7 +21,6 @@ checked before the first env step (:mod:`embodyrl.eval.checks`).
 from __future__ import annotations
 
 import dataclasses
-import hashlib
 import json
 import shlex
 import sys
@@ -47,7 +46,8 @@ from embodyrl.eval.descriptions import ADAPTIVE, LABELS, description_name
 from embodyrl.eval.estimates import load_adaptive_probe
 from embodyrl.eval.metrics import FailureRule
 from embodyrl.eval.shipped import card_defaults
-from embodyrl.io import file_sha256
+from embodyrl.inference import checkpoint_digests
+from embodyrl.io import file_md5, file_sha256
 from embodyrl.modules.loading import load_policy
 from embodyrl.provenance import git_commit
 from embodyrl.reports.model_card import export_run, write_evaluation
@@ -102,7 +102,9 @@ def main(cfg: DictConfig) -> None:
         "command": shlex.join(["python", *sys.argv]),
         "commit": git_commit(),
         "checkpoint": str(cfg.checkpoint),
-        "checkpoint_md5": hashlib.md5(Path(cfg.checkpoint).read_bytes()).hexdigest(),
+        "checkpoint_md5": file_md5(cfg.checkpoint),
+        # every md5 naming these weights (the file's, and its training checkpoint's)
+        "policy_md5s": sorted(checkpoint_digests(cfg.checkpoint, file_md5)),
         "checkpoint_sha256": file_sha256(cfg.checkpoint),
         "trials": cfg.trials,
         "seed": cfg.seed,
@@ -114,7 +116,7 @@ def main(cfg: DictConfig) -> None:
     if adaptive is not None:
         protocol["adapter"] = {
             "checkpoint": str(cfg.adapter),
-            "checkpoint_md5": hashlib.md5(Path(cfg.adapter).read_bytes()).hexdigest(),
+            "checkpoint_md5": file_md5(cfg.adapter),
             "checkpoint_sha256": file_sha256(cfg.adapter),
             "config": states["adapter"]["adapter_config"],
             "features": states["adapter"].get("features"),

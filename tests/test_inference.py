@@ -8,8 +8,14 @@ import torch
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from embodyrl.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
-from embodyrl.inference import ADAPTER_FORMAT, POLICY_FORMAT, convert_checkpoint, is_inference
-from embodyrl.io import file_sha256
+from embodyrl.inference import (
+    ADAPTER_FORMAT,
+    POLICY_FORMAT,
+    checkpoint_digests,
+    convert_checkpoint,
+    is_inference,
+)
+from embodyrl.io import file_md5, file_sha256
 from embodyrl.modules.loading import load_policy
 from embodyrl.tasks.factory import make_env
 from embodyrl.training.pipeline import hydra_compose
@@ -55,6 +61,16 @@ def test_inference_checkpoint_keeps_weights_and_configs_only(trained, tmp_path):
     assert state["config"]["env"] == load_checkpoint(trained)["config"]["env"]
     assert state["converted_from"]["sha256"] == file_sha256(trained)
     assert (tmp_path / "policy.pt").stat().st_size < trained.stat().st_size / 2
+
+
+def test_digests_of_a_conversion_name_its_training_checkpoint_too(trained, tmp_path):
+    convert_checkpoint(trained, tmp_path / "policy.pt")
+    for digest in (file_sha256, file_md5):
+        assert checkpoint_digests(trained, digest) == {digest(trained)}
+        assert checkpoint_digests(tmp_path / "policy.pt", digest) == {
+            digest(tmp_path / "policy.pt"),
+            digest(trained),
+        }
 
 
 def test_resume_of_an_inference_checkpoint_points_to_init_from(trained, tmp_path):

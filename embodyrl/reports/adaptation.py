@@ -43,7 +43,20 @@ SURVIVAL_TARGET = 0.8
 SURVIVAL_CONDITIONS = ("fr_leg_0.3", "payload_5kg")
 
 #: Protocol fields that must agree (the same trials); ``episode_s`` where both record it.
+#: ``checkpoint_md5`` agrees when the two name the same weights: the same file, or one the
+#: inference conversion of the other (``policy_md5s``, :func:`same_policy`).
 SAME_TRIALS = ("checkpoint_md5", "seed", "trials", "band", "failure")
+
+
+def policy_md5s(protocol: Mapping[str, Any]) -> set[str]:
+    """Every md5 naming the evaluated policy's weights: ``policy_md5s`` where recorded (the
+    file's and its training checkpoint's), else the file's ``checkpoint_md5``."""
+    return set(protocol.get("policy_md5s") or [protocol.get("checkpoint_md5")]) - {None}
+
+
+def same_policy(a: Mapping[str, Any], b: Mapping[str, Any]) -> bool:
+    """Whether protocols ``a`` and ``b`` evaluated the same policy weights."""
+    return bool(policy_md5s(a) & policy_md5s(b))
 
 
 #: The metrics of each row kept in ``adaptation.json`` (those present in the input).
@@ -103,7 +116,12 @@ def _check_same_trials(label: str, base: Mapping[str, Any], other: Mapping[str, 
     for field in fields:
         if field not in base:
             raise ValueError(f"the base evaluation's protocol has no {field!r}: cannot check it")
-        if other.get(field) != base[field]:
+        differs = (
+            not same_policy(base, other)
+            if field == "checkpoint_md5"
+            else other.get(field) != base[field]
+        )
+        if differs:
             raise ValueError(
                 f"{label} evaluation: protocol.{field} is {other.get(field)!r}, the base "
                 f"evaluation's is {base[field]!r}: not the same trials"

@@ -25,7 +25,7 @@ from embodyrl.data.dataset import CARD
 from embodyrl.data.union import dataset_paths, summed_counts
 from embodyrl.eval.descriptions import ADAPTIVE
 from embodyrl.eval.plots import plot_learning_curves, read_metrics_csv
-from embodyrl.inference import convert_checkpoint
+from embodyrl.inference import checkpoint_digests, convert_checkpoint
 from embodyrl.io import atomic_write, file_md5, file_sha256
 from embodyrl.modules.adapters import AdapterConfig, load_adapter, saved_config
 from embodyrl.provenance import git_commit
@@ -169,18 +169,11 @@ def _train_command(config: Mapping[str, Any]) -> str:
     return "python recipes/adapter_sl.py " + " ".join(parts).replace('"', "")
 
 
-def _digests(path: Path, digest=file_sha256) -> set[str]:
-    """A checkpoint's own digest and, for an inference checkpoint, its source's."""
-    source = load_checkpoint(path).get("converted_from") or {}
-    key = "sha256" if digest is file_sha256 else "md5"
-    return {digest(path), *([source[key]] if source.get(key) else [])}
-
-
 def _sha_line(label: str, path: str | Path, expected: str) -> str:
     path = Path(path)
     if not path.is_file():
         return f"- {label} `{path}`: not found at render time"
-    found = _digests(path)
+    found = checkpoint_digests(path)
     verdict = "matches" if expected in found else f"does **not** match (sha256 {sorted(found)})"
     return f"- {label} `{path}` {verdict} (its own or its training checkpoint's sha256)"
 
@@ -233,7 +226,7 @@ def _eval_lines(out: Path, evaluation: Mapping[str, Any]) -> list[str]:
     if not any(ADAPTIVE in rows for rows in results.values()):
         return ["## Closed-loop evaluation", "", f"`{EVAL}` holds no adaptive row: not shown.", ""]
     adapter = (evaluation.get("protocol") or {}).get("adapter") or {}
-    same = adapter.get("checkpoint_md5") in _digests(out / ADAPTER, file_md5)
+    same = adapter.get("checkpoint_md5") in checkpoint_digests(out / ADAPTER, file_md5)
     which = (
         f"evaluated adapter `{adapter.get('checkpoint', '?')}` (md5 "
         f"{str(adapter.get('checkpoint_md5'))[:12]}) "

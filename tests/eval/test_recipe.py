@@ -11,6 +11,7 @@ from pathlib import Path
 
 import pytest
 
+from embodyrl.checkpoint import load_checkpoint
 from embodyrl.reports.model_card import render_card
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -39,6 +40,8 @@ def test_evaluate_then_render(tmp_path):
     assert evaluation["results"]["rl_locked"]["true"]["cmd_vx"] == pytest.approx(0.4)
     assert set(evaluation["criteria"]) == {"fr_leg_0.3/survival", "fr_leg_0.3/progress_speed"}
     assert evaluation["protocol"]["conditions"]["rl_locked"]["joint_limit_scale"] == {"RL": 0.0}
+    source = load_checkpoint(ROOT / "artifacts/nominal_policy/policy.pt")["converted_from"]
+    assert source["md5"] in evaluation["protocol"]["policy_md5s"]  # its training checkpoint's
     partial = json.loads((tmp_path / "run" / "eval_partial.json").read_text())
     assert partial["results"] == evaluation["results"]
 

@@ -279,3 +279,19 @@ def test_a_survival_condition_not_evaluated_fails_its_target():
     assert survival["conditions"]["fr_leg_0.3"] == {"value": 1.0, "passed": True}
     assert not survival["passed"]
     assert "payload_5kg not evaluated" in "\n".join(adaptation_lines(data))
+
+
+def test_an_inference_conversion_of_the_base_checkpoint_is_the_same_policy():
+    evals = adapters()
+    base_md5 = base_eval()["protocol"]["checkpoint_md5"]
+    evals["latent"]["protocol"]["checkpoint_md5"] = "c" * 32
+    evals["latent"]["protocol"]["policy_md5s"] = ["c" * 32, base_md5]
+    assert set(combine(base_eval(), evals)["protocol"]["adapters"]) == {"explicit", "latent"}
+
+
+def test_a_conversion_of_other_weights_is_refused():
+    evals = adapters()
+    evals["latent"]["protocol"]["checkpoint_md5"] = "c" * 32
+    evals["latent"]["protocol"]["policy_md5s"] = ["c" * 32, "d" * 32]
+    with pytest.raises(ValueError, match=r"latent evaluation: protocol.checkpoint_md5 is 'c+'"):
+        combine(base_eval(), evals)
