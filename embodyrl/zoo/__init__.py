@@ -58,7 +58,7 @@ MODELS: dict[str, ZooEntry] = {
     ),
     "adapter_explicit": ZooEntry(
         "adapter_explicit", "adapter.pt", "adapter",
-        "cc817617c11a320a5ae3c6fc1f2796a530a441d180b766d5ce2e67533c78bea0",
+        "411677a9249258738b187ed54232a4109ea9daa3402fdaf9b6797d56c423f9cd",
         "explicit LSTM adapter for base_policy (estimates the description)",
     ),
     "adapter_latent": ZooEntry(

@@ -4,7 +4,8 @@ Every pair records the sha256 of the files its model ran (``source_sha256``: the
 and the adapter or the implicit policy) and the commit it ran at. A rerun into the same folder
 must share the experiment's trials (its resolved config without the model keys: trials, seed,
 band, conditions, steps). Of the models it runs, it keeps the saved pairs whose files are
-byte-identical and reruns the others; the pairs of models it does not run stay in the file.
+byte-identical, or whose files were converted into today's (an inference checkpoint's
+``converted_from``: the same weights), and reruns the others; the pairs of models it does not run stay in the file.
 So replacing one adapter, or adding a model, reruns only that model's pairs, on the same
 trials as the rest.
 """
@@ -18,6 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from embodyrl.eval.paper.config import ExperimentConfig
+from embodyrl.inference import checkpoint_digests
 from embodyrl.io import file_sha256
 
 #: Experiment-config keys that say which models run and from which files, not which trials.
@@ -27,7 +29,14 @@ TRIALS = "trials"
 #: Models that run the base policy with an adapter (the others: told a description).
 ADAPTIVE = ("explicit", "latent")
 
-__all__ = ["MODEL_KEYS", "TRIALS", "model_fingerprints", "saved_pairs", "trial_config"]
+__all__ = [
+    "MODEL_KEYS",
+    "TRIALS",
+    "model_fingerprints",
+    "saved_pairs",
+    "trial_config",
+    "weight_aliases",
+]
 
 
 def trial_config(cfg: ExperimentConfig) -> dict[str, Any]:
@@ -50,13 +59,32 @@ def model_fingerprints(sources: Mapping[str, str], models: list[str]) -> dict[st
     return out
 
 
+def weight_aliases(sources: Mapping[str, str]) -> dict[str, set[str]]:
+    """``{sha256 of a source file: every sha256 naming its weights}``: the file's own and, for
+    an inference checkpoint, the training checkpoint it was converted from."""
+    return {file_sha256(path): checkpoint_digests(path) for path in sources.values()}
+
+
+def _same_weights(
+    saved: Mapping[str, str] | None, now: Mapping[str, str], aliases: Mapping[str, set[str]]
+) -> bool:
+    """Whether a pair saved with files ``saved`` ran the weights of today's files ``now``."""
+    return saved is not None and saved.keys() == now.keys() and all(
+        saved[role] in aliases.get(sha, {sha}) for role, sha in now.items()
+    )
+
+
 def saved_pairs(
-    path: Path, trials: Mapping[str, Any], fingerprints: Mapping[str, Mapping[str, str]]
+    path: Path,
+    trials: Mapping[str, Any],
+    fingerprints: Mapping[str, Mapping[str, str]],
+    aliases: Mapping[str, set[str]] | None = None,
 ) -> tuple[dict[str, dict[str, Any]], dict[str, dict[str, Any]], int]:
     """(pairs kept for this run, pairs of models this run does not ask for, pairs to rerun)
-    from ``path``: a pair of a model in ``fingerprints`` is kept when its files are the same
-    (a "not trained" pair has none: it is kept until the model is trained); the other models'
-    pairs are left as they were saved.
+    from ``path``: a pair of a model in ``fingerprints`` is kept when its files are the same,
+    or ``aliases`` (:func:`weight_aliases`) say they hold the same weights (a "not trained"
+    pair has none: it is kept until the model is trained); the other models' pairs are left as
+    they were saved.
 
     Raises:
         ValueError: the saved run's trials differ (the message names the key).
@@ -78,7 +106,7 @@ def saved_pairs(
         for model, result in by_model.items():
             if model not in fingerprints:
                 others.setdefault(cond, {})[model] = result
-            elif result.get("source_sha256") == fingerprints[model]:
+            elif _same_weights(result.get("source_sha256"), fingerprints[model], aliases or {}):
                 kept.setdefault(cond, {})[model] = result
             else:
                 rerun += 1

@@ -36,7 +36,13 @@ from embodyrl.eval.paper.probes import (
     ChangeRecord,
     FootContact,
 )
-from embodyrl.eval.paper.resume import TRIALS, model_fingerprints, saved_pairs, trial_config
+from embodyrl.eval.paper.resume import (
+    TRIALS,
+    model_fingerprints,
+    saved_pairs,
+    trial_config,
+    weight_aliases,
+)
 from embodyrl.eval.rollout import base_go2
 from embodyrl.eval.threads import torch_threads
 from embodyrl.io import atomic_write
@@ -226,7 +232,8 @@ def run_experiment(
     path = out / PARTIAL
     fingerprints = model_fingerprints(setup.sources, cfg.models)
     trials = trial_config(cfg)
-    results, others, rerun = saved_pairs(path, trials, fingerprints)
+    aliases = weight_aliases(setup.sources)
+    results, others, rerun = saved_pairs(path, trials, fingerprints, aliases)
     if rerun:
         progress(f"{path}: {rerun} saved pairs run again (their model's files changed)")
     commit = git_commit()
