@@ -5,8 +5,7 @@
 # docs/findings.md), an explicit LSTM adapter trained 10,000 steps, then a second round on the
 # same data with a cosine rate (round_data=reuse: more training on the Oracle's states beat
 # RMA's adaptive round 2 on the range; experiments/identification_settling).
-# Until the band-nuisance explicit adapter is evaluated and shipped, artifacts/adapter_explicit holds the
-# previous one (full-range nuisance), whose recipe is this file at commit fc2ece8.
+# The previous shipped adapter (full-range nuisance) was this file at commit fc2ece8.
 #   python recipes/adapter_sl.py pipeline=adapter_explicit                         # ~25 min + collection
 #   python recipes/adapter_sl.py pipeline=adapter_explicit pipeline.round_data=adaptive  # RMA's round 2
 name: adapter_explicit

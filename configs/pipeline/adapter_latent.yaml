@@ -4,8 +4,7 @@
 # target (latent_target=adaptable) trained 10,000 steps, then RMA's second round: 1,440
 # trajectories rolled out with that adapter in the loop, labelled with the truth, and 10,000
 # more steps on the union of both datasets.
-# Until the band-nuisance latent adapter is evaluated and shipped, artifacts/adapter_latent holds the
-# previous one (full-range nuisance), whose recipe is this file at commit fc2ece8.
+# The previous shipped adapter (full-range nuisance) was this file at commit fc2ece8.
 #   python recipes/adapter_sl.py pipeline=adapter_latent
 name: adapter_latent
 run_dir: runs/pipelines/adapter_latent

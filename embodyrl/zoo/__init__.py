@@ -63,7 +63,7 @@ MODELS: dict[str, ZooEntry] = {
     ),
     "adapter_latent": ZooEntry(
         "adapter_latent", "adapter.pt", "adapter",
-        "6e5db36694b5dbe604dddb2997fe04b7965d86ac6ca3234e068df925c92211ae",
+        "9726e11d1738fc1dc5c487d461f56b79fe954872e5d1ae71f1639e7723bcc143",
         "latent LSTM adapter for base_policy (predicts the per-joint latent)",
     ),
 }  # fmt: skip

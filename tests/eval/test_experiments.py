@@ -97,6 +97,19 @@ def test_a_rerun_with_a_new_adapter_reruns_only_its_pairs_on_the_same_trials(tmp
         )
 
 
+def test_kept_pairs_and_new_ones_come_back_in_the_experiments_order(tmp_path):
+    smoke = {**spec("hardware")["smoke"], "conditions": ["fr_leg_0.1", "payload_5kg"]}
+    later = {**spec("hardware"), "smoke": {**smoke, "models": ["explicit"]}}
+    run_experiment(make_setup(experiment_config(later, "smoke")), tmp_path, {}, lambda _: None)
+    both = {**spec("hardware"), "smoke": {**smoke, "models": ["no_adaptation", "explicit"]}}
+    lines: list[str] = []
+    results = run_experiment(make_setup(experiment_config(both, "smoke")), tmp_path, {},
+                             lines.append)  # fmt: skip
+    assert len(lines) == 2 and all("no_adaptation" in line for line in lines)  # explicit kept
+    assert list(results) == ["fr_leg_0.1", "payload_5kg"]
+    assert all(list(rows) == ["no_adaptation", "explicit"] for rows in results.values())
+
+
 def test_sweeps_smoke_reports_s_rel_per_point(tmp_path):
     _, results, paths = run("sweeps", tmp_path)
     assert set(results) == {"fr_leg_0.1", "trunk_mass_5"} and paths[-1].name == "sweeps.png"

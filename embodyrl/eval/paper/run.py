@@ -262,7 +262,16 @@ def run_experiment(
             left = sum(1 for g, m in work[j + 1 :] for c in g if m not in results.get(c.name, {}))
             what = todo[0].name if len(todo) == 1 else f"{todo[0].name}..{todo[-1].name}"
             progress(_bar(i, n_pairs, f"{what} {model}", rate * left))
-    return results
+    return _in_config_order(results, groups, cfg.models)
+
+
+def _in_config_order(
+    results: dict[str, dict[str, Any]], groups: list[list[Condition]], models: list[str]
+) -> dict[str, dict[str, Any]]:
+    """``results`` with conditions and models in the experiment's order, however many of its
+    pairs were kept from an earlier run (they come first in ``results``)."""
+    names = [c.name for g in groups for c in g]
+    return {n: {m: results[n][m] for m in models if m in results.get(n, {})} for n in names}
 
 
 def condition_groups(cfg: ExperimentConfig) -> list[list[Condition]]:
