@@ -23,12 +23,13 @@ from embodyrl.checkpoint import load_checkpoint
 from embodyrl.data.collect import BAND
 from embodyrl.data.dataset import CARD
 from embodyrl.data.union import dataset_paths, summed_counts
-from embodyrl.eval.descriptions import ADAPTIVE
+from embodyrl.eval.descriptions import ADAPTIVE, NOMINAL, TRUE
 from embodyrl.eval.plots import plot_learning_curves, read_metrics_csv
 from embodyrl.inference import checkpoint_digests, convert_checkpoint
 from embodyrl.io import atomic_write, file_md5, file_sha256
 from embodyrl.modules.adapters import AdapterConfig, load_adapter, saved_config
 from embodyrl.provenance import git_commit
+from embodyrl.reports.adaptation import adaptation_lines, combine
 from embodyrl.reports.lineage import read_lineage
 from embodyrl.reports.model_card import evaluation_lines, load_lines
 from embodyrl.reports.tables import comparison_table, markdown_table, nested
@@ -236,13 +237,34 @@ def _eval_lines(out: Path, evaluation: Mapping[str, Any]) -> list[str]:
             *evaluation_lines(evaluation), ""]  # fmt: skip
 
 
-def _headline(evaluation: Mapping[str, Any], chain: Mapping[str, Any] | None) -> list[str]:
-    """The card's opening table: the adaptive row against Oracle and No Adaptation."""
+def _headline(
+    evaluation: Mapping[str, Any], chain: Mapping[str, Any] | None, base_eval: Path, label: str
+) -> list[str]:
+    """The card's opening table: the adaptive row against the Oracle and No Adaptation rows of
+    the base policy's ``base_eval`` where it ran the same trials, then the share of their gap
+    closed (:mod:`embodyrl.reports.adaptation`)."""
     rebuild = (
         f" Rebuild it from scratch: `{chain['rebuild']}`." if chain and chain.get("rebuild") else ""
     )
-    note = f"Evaluated with the shipped base policy on the trials of its card.{rebuild}"
-    return ["## Headline", "", *comparison_table(evaluation["results"]), "", note, ""]
+    results, report, why = nested(evaluation["results"]), None, f"`{base_eval}` not found"
+    if base_eval.is_file():
+        base = json.loads(base_eval.read_text())
+        try:
+            report = combine(base, {label: evaluation})
+        except ValueError as err:
+            why = f"not compared with `{base_eval}`: {err}"
+        else:
+            base_rows = nested(base["results"])
+            results = {c: {**{k: base_rows[c][k] for k in (TRUE, NOMINAL)}, **rows}
+                       for c, rows in results.items() if c in report["conditions"]}  # fmt: skip
+    note = (
+        f"Evaluated with the shipped base policy on the trials of its card; Oracle and No "
+        f"Adaptation from `{base_eval}`, the same trials.{rebuild}"
+        if report
+        else f"Evaluated with the shipped base policy on the trials of its card ({why}).{rebuild}"
+    )
+    lines = ["## Headline", "", *comparison_table(results), "", note, ""]
+    return lines + (adaptation_lines(report, rows=False) + [""] if report else [])
 
 
 def _lineage_lines(chain: Mapping[str, Any]) -> list[str]:
@@ -299,7 +321,11 @@ def render_adapter_card(out_dir: str | Path, base_policy: str | Path = BASE_POLI
         "",
         *load_lines(out.name, "adapter"),
         "",
-        *(_headline(evaluation, chain) if evaluation.get("results") else []),
+        *(
+            _headline(evaluation, chain, Path(base_policy).parent / EVAL, a["representation"])
+            if evaluation.get("results")
+            else []
+        ),
         "## Adapter",
         "",
         f"- representation: **{a['representation']}**, temporal encoder: **{a['encoder']}**, "

@@ -136,3 +136,32 @@ def test_the_target_line_names_what_each_kind_of_adapter_learnt():
     assert target_line(gains).startswith("the true joint columns nominal, kp, kd")
     assert "whole true description" in target_line(AdapterConfig("latent", latent_target="full"))
     assert "canonical Go2 elsewhere" in target_line(AdapterConfig("latent"))
+
+
+def _ret(value: float, trials: int = 4) -> dict:
+    return {"trials": trials, "survival": 1.0, "return": value, "return_ci_low": value - 1.0,
+            "return_ci_high": value + 1.0}  # fmt: skip
+
+
+def test_the_headline_sets_the_adapter_beside_the_base_policys_rows_on_the_same_trials(
+    run, tmp_path
+):
+    out, base = tmp_path / "adapter", tmp_path / "base_policy"
+    export_adapter(run, out)
+    base.mkdir()
+    protocol = {"trials": 4, "seed": 0, "episode_s": 10.0, "band": {"sensor_noise": True},
+                "failure": {"joint_speed_limit": 15.0}, "checkpoint_md5": "a" * 32}  # fmt: skip
+    base_eval = {"protocol": protocol,
+                 "results": {"fr_leg_0.1": {"true": _ret(110.0), "nominal": _ret(90.0)}}}
+    (base / "eval.json").write_text(json.dumps(base_eval))
+    adaptive = {"protocol": protocol, "results": {"fr_leg_0.1": {"adaptive": _ret(100.0)}}}
+    (out / "eval.json").write_text(json.dumps(adaptive))
+    text = render_adapter_card(out, base_policy=base / "policy.pt").read_text()
+    headline = text[text.index("## Headline") : text.index("## Adapter")]
+    assert "Oracle: return" in headline and "No Adaptation: return" in headline
+    assert "| fr_leg_0.1 | yes | 110.0 ± 1.0 | 90.0 ± 1.0 | 20.0 | 0.50 |" in headline
+    assert "Explicit, closes >= 80% of the gap" in headline
+    (base / "eval.json").write_text(json.dumps({**base_eval, "protocol": {**protocol, "seed": 1}}))
+    other = render_adapter_card(out, base_policy=base / "policy.pt").read_text()
+    assert "not compared with" in other and "protocol.seed is 0" in other
+    assert "Oracle: return" not in other
