@@ -1,10 +1,11 @@
-"""Combine an Oracle/No Adaptation evaluation with one adaptive evaluation per adapter into
-adaptation.json: every row, the share of the gap closed, the issue-12 targets
-(embodyrl/reports/adaptation.py).
+"""Combine the base policy's evaluations (No Adaptation; the Oracle: told the truth in the
+adapters' columns) with one adaptive evaluation per adapter into adaptation.json: every row,
+the share of the gap closed, the targets (embodyrl/reports/adaptation.py).
 
 python recipes/evaluate_locomotion.py checkpoint=<policy> adapter=<x>/best.pt descriptions=[] \
     eval_conditions=[hardware,nominal_commands,locked_legs] export_dir=...   # per adapter
 python recipes/adaptation_report.py --base artifacts/<policy>/eval.json \
+    --oracle artifacts/<policy>/eval_adaptable.json \
     --adapter explicit=artifacts/<x>/eval.json --adapter latent=artifacts/<y>/eval.json \
     --out artifacts/adaptation/adaptation.json
 """
@@ -28,7 +29,12 @@ def _adapter(value: str) -> tuple[str, Path]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--base", type=Path, required=True, help="eval.json: Oracle + No Adapt.")
+    parser.add_argument("--base", type=Path, required=True, help="eval.json: true + nominal rows")
+    parser.add_argument(
+        "--oracle",
+        type=Path,
+        help="eval.json holding the adaptable row, the Oracle (without it: the true row)",
+    )
     parser.add_argument(
         "--adapter",
         type=_adapter,
@@ -41,9 +47,11 @@ def main() -> None:
     labels = [label for label, _ in args.adapter]
     if len(set(labels)) != len(labels):
         parser.error(f"--adapter labels must differ, got {labels}")
-    paths = {"base": args.base, **dict(args.adapter)}
+    paths = {"base": args.base, **({"oracle": args.oracle} if args.oracle else {}),
+             **dict(args.adapter)}  # fmt: skip
     evals = {label: json.loads(path.read_text()) for label, path in args.adapter}
-    data = combine(json.loads(args.base.read_text()), evals, paths=paths)
+    oracle = json.loads(args.oracle.read_text()) if args.oracle else None
+    data = combine(json.loads(args.base.read_text()), evals, paths=paths, oracle_eval=oracle)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     atomic_write(args.out, json.dumps(data, indent=2) + "\n")
     print("\n".join(adaptation_lines(data)))

@@ -2,13 +2,19 @@
 Adaptation gap in return that each adapter closes (issue 12).
 
 Inputs are ``eval.json`` files of ``recipes/evaluate_locomotion.py``: one *base* evaluation
-holding the ``true`` (Oracle) and ``nominal`` (No Adaptation) rows, and one evaluation per
+holding the ``true`` and ``nominal`` (No Adaptation) rows, optionally an *oracle* evaluation
+holding the ``adaptable`` row (``descriptions=[adaptable]``), and one evaluation per
 adapter label holding its ``adaptive`` row (``adapter=<checkpoint> descriptions=[]``), or, for
 the ceiling an explicit adapter can reach, an ``adaptable`` row (``descriptions=[adaptable]``:
 the truth in the adapter's columns, canonical PD gains) compared like an adapter. They are
 combined only when they ran the same trials: the same policy checkpoint (md5), seed, trials,
 evaluation band, failure rule, episode length and condition configs; anything else is a
 ``ValueError`` naming the field and both values.
+
+The Oracle is the base policy told the truth in the adapters' columns and the canonical values
+elsewhere (the ``adaptable`` row of the oracle evaluation); the base policy told every true value
+(``true``) is then a reference row, "Oracle (all)". Without an oracle evaluation the ``true`` row
+is the Oracle (``oracle: "true"`` in the output).
 
 Per condition and adapter, the share of the gap closed is
 
@@ -98,9 +104,15 @@ def is_hard(condition: str) -> bool:
     return condition != "nominal" and not condition.startswith("nominal_")
 
 
-def label_of(key: str) -> str:
-    """``true`` -> Oracle, ``nominal`` -> No Adaptation, an adapter label -> ``Explicit``."""
-    return LABELS[key] if key in (TRUE, NOMINAL) else key.capitalize()
+def label_of(key: str, oracle: str = TRUE) -> str:
+    """The row's name: ``oracle`` (the key of the row S uses) -> Oracle, ``true`` beside an
+    ``adaptable`` Oracle -> Oracle (all), ``nominal`` -> No Adaptation, ``explicit`` ->
+    Explicit."""
+    if key == oracle:
+        return "Oracle"
+    if key == TRUE:
+        return "Oracle (all)"
+    return LABELS[NOMINAL] if key == NOMINAL else key.capitalize()
 
 
 def _file_info(path: str | Path) -> dict[str, str]:
@@ -139,8 +151,10 @@ def _interval(s: Mapping[str, Any], key: str = "return") -> tuple[float, float]:
     return s[f"{key}_ci_low"], s[f"{key}_ci_high"]
 
 
-def _condition(rows: dict[str, dict[str, Any]], adapters: list[str]) -> dict[str, Any]:
-    oracle, na = rows[TRUE], rows[NOMINAL]
+def _condition(
+    rows: dict[str, dict[str, Any]], adapters: list[str], oracle_key: str
+) -> dict[str, Any]:
+    oracle, na = rows[oracle_key], rows[NOMINAL]
     status = gap_status(oracle, na)
     shares = {
         a: share_closed(rows[a]["return"], oracle["return"], na["return"])
@@ -202,29 +216,34 @@ def combine(
     base_eval: Mapping[str, Any],
     adapter_evals: Mapping[str, Mapping[str, Any]],
     paths: Mapping[str, str | Path] | None = None,
+    oracle_eval: Mapping[str, Any] | None = None,
 ) -> dict[str, Any]:
-    """The comparison (JSON-able) of the base evaluation's Oracle and No Adaptation rows with
-    each adapter evaluation's adaptive row, for every condition present in all of them (see
-    the module docstring). ``paths`` (``{"base": ..., <label>: ...}``) names the input files,
-    recorded with their md5 in the protocol block."""
+    """The comparison (JSON-able) of the Oracle (``oracle_eval``'s ``adaptable`` row, else the
+    base evaluation's ``true`` row) and the base evaluation's No Adaptation row with each
+    adapter evaluation's adaptive row, for every condition present in all of them (see the
+    module docstring). ``paths`` (``{"base": ..., "oracle": ..., <label>: ...}``) names the
+    input files, recorded with their md5 in the protocol block."""
     if not adapter_evals:
         raise ValueError("no adapter evaluation to compare (give at least one label=eval.json)")
-    clash = sorted(set(adapter_evals) & {TRUE, NOMINAL, *ADAPTER_ROWS, "base"})
+    clash = sorted(set(adapter_evals) & {TRUE, NOMINAL, *ADAPTER_ROWS, "base", "oracle"})
     if clash:
         raise ValueError(f"adapter labels {clash} are reserved; use e.g. explicit, latent")
     base_protocol = base_eval.get("protocol") or {}
     adapters = list(adapter_evals)
-    for label, ev in adapter_evals.items():
+    for label, ev in {**adapter_evals, **({"oracle": oracle_eval} if oracle_eval else {})}.items():
         _check_same_trials(label, base_protocol, ev.get("protocol") or {})
+    oracle_key = TRUE if oracle_eval is None else ADAPTABLE
     base_results = base_eval["results"]
     common, dropped = {}, []
     for cond, by_desc in base_results.items():
         present = TRUE in by_desc and NOMINAL in by_desc
         rows = {a: adapter_row(ev, cond) for a, ev in adapter_evals.items()}
-        if not present or any(row is None for row in rows.values()):
+        oracle = (oracle_eval or {}).get("results", {}).get(cond, {}).get(ADAPTABLE)
+        missing_oracle = oracle_eval is not None and oracle is None
+        if not present or missing_oracle or any(row is None for row in rows.values()):
             dropped.append(cond)
             continue
-        sources = {TRUE: by_desc[TRUE], **rows}
+        sources = {**({ADAPTABLE: oracle} if oracle_eval else {}), TRUE: by_desc[TRUE], **rows}
         sources[NOMINAL] = by_desc[NOMINAL]
         common[cond] = {k: {m: s[m] for m in ROW_METRICS if m in s} for k, s in sources.items()}
     if not common:
@@ -232,7 +251,7 @@ def combine(
             "no condition has the Oracle and No Adaptation rows in the base evaluation and an "
             "adaptive (or adaptable) row in every adapter evaluation"
         )
-    conditions = {cond: _condition(rows, adapters) for cond, rows in common.items()}
+    conditions = {cond: _condition(rows, adapters, oracle_key) for cond, rows in common.items()}
     paths = paths or {}
 
     def source(key: str, ev: Mapping[str, Any]) -> dict[str, Any]:
@@ -249,6 +268,7 @@ def combine(
     protocol = {
         "base": source("base", base_eval),
         "adapters": {a: source(a, ev) for a, ev in adapter_evals.items()},
+        **({"oracle": source("oracle", oracle_eval)} if oracle_eval else {}),
         **{k: base_protocol.get(k) for k in (*SAME_TRIALS, "episode_s")},
         "hard_conditions": [c for c in conditions if is_hard(c)],
         "dropped_conditions": dropped,
@@ -260,6 +280,7 @@ def combine(
     }
     return {
         "protocol": protocol,
+        "oracle": oracle_key,
         "adapters": adapters,
         "conditions": conditions,
         "targets": {a: _targets(a, conditions) for a in adapters},
@@ -320,8 +341,7 @@ def _target_lines(label: str, t: Mapping[str, Any]) -> list[str]:
 def adaptation_lines(data: Mapping[str, Any], rows: bool = True) -> list[str]:
     """Markdown: every row of every condition (``rows=False``: left out), the share of the gap
     closed per adapter, and the targets' verdicts."""
-    adapters = data["adapters"]
-    conditions = data["conditions"]
+    adapters, conditions, oracle = data["adapters"], data["conditions"], data.get("oracle", TRUE)
     head = [
         "condition",
         "row",
@@ -334,7 +354,7 @@ def adaptation_lines(data: Mapping[str, Any], rows: bool = True) -> list[str]:
     body = [
         [
             cond,
-            label_of(key),
+            label_of(key, oracle),
             survival_cell(s),
             _mean_ci(s, "return", ".1f"),
             _mean_ci(s, "distance_m", ".2f"),
@@ -350,7 +370,7 @@ def adaptation_lines(data: Mapping[str, Any], rows: bool = True) -> list[str]:
         [
             cond,
             "yes" if is_hard(cond) else "no",
-            _mean_ci(e["rows"][TRUE], "return", ".1f"),
+            _mean_ci(e["rows"][oracle], "return", ".1f"),
             _mean_ci(e["rows"][NOMINAL], "return", ".1f"),
             e["gap"]["status"]
             if e["gap"]["status"] != GAP
@@ -359,10 +379,16 @@ def adaptation_lines(data: Mapping[str, Any], rows: bool = True) -> list[str]:
         ]
         for cond, e in conditions.items()
     ]
+    which = (
+        "the base policy told the truth in the adapters' columns and the canonical values "
+        "elsewhere; Oracle (all), told every true value, is a reference row"
+        if oracle == ADAPTABLE
+        else "the base policy told every true value"
+    )
     detail = [
-        "Oracle (true description), the adapters and No Adaptation (the canonical Go2's "
-        "description) on the same trials; survival with its 95 % Wilson interval, return, "
-        "distance along the command and heading deviation as mean ± 95 % CI half-width.",
+        "Oracle, the adapters and No Adaptation (the canonical Go2's description) on the same "
+        "trials; survival with its 95 % Wilson interval, return, distance along the command "
+        "and heading deviation as mean ± 95 % CI half-width.",
         "",
         *markdown_table(head, body),
         "",
@@ -373,7 +399,8 @@ def adaptation_lines(data: Mapping[str, Any], rows: bool = True) -> list[str]:
         "",
         "S = (R_adapter - R_NA) / (R_Oracle - R_NA), defined where the Oracle's return interval "
         "lies above No Adaptation's; elsewhere (no gap beyond noise, or the Oracle below) the "
-        "adapter's raw return R is shown and the condition is left out of the mean.",
+        f"adapter's raw return R is shown and the condition is left out of the mean. Oracle: "
+        f"{which}.",
         "",
         *markdown_table(gap_head, gap_body),
         "",

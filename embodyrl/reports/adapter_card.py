@@ -23,7 +23,7 @@ from embodyrl.checkpoint import load_checkpoint
 from embodyrl.data.collect import BAND
 from embodyrl.data.dataset import CARD
 from embodyrl.data.union import dataset_paths, summed_counts
-from embodyrl.eval.descriptions import ADAPTIVE, NOMINAL, TRUE
+from embodyrl.eval.descriptions import ADAPTABLE, ADAPTIVE, NOMINAL, TRUE
 from embodyrl.eval.plots import plot_learning_curves, read_metrics_csv
 from embodyrl.inference import checkpoint_digests, convert_checkpoint
 from embodyrl.io import atomic_write, file_md5, file_sha256
@@ -47,6 +47,8 @@ MODEL_CARD, CURVE, EVAL = "MODEL_CARD.md", "learning_curve.png", "eval.json"
 LINEAGE = "lineage.json"
 #: The committed base policy the card compares the dataset's base policy with.
 BASE_POLICY = "artifacts/base_policy/policy.pt"
+#: The base policy's evaluation told the truth in the adapters' columns (beside its eval.json).
+ORACLE_EVAL = "eval_adaptable.json"
 RMSE = "val/rmse_"
 #: ``recipes/adapter_sl.py`` config entries that do not change what is trained.
 NOT_TRAINING = ("logging", "run_name", "resume", "hydra")
@@ -241,29 +243,36 @@ def _headline(
     evaluation: Mapping[str, Any], chain: Mapping[str, Any] | None, base_eval: Path, label: str
 ) -> list[str]:
     """The card's opening table: the adaptive row against the Oracle and No Adaptation rows of
-    the base policy's ``base_eval`` where it ran the same trials, then the share of their gap
-    closed (:mod:`embodyrl.reports.adaptation`)."""
+    the base policy's ``base_eval`` (and its ``eval_adaptable.json``, the Oracle of the
+    adapters' columns) where they ran the same trials, then the share of the gap closed
+    (:mod:`embodyrl.reports.adaptation`)."""
     rebuild = (
         f" Rebuild it from scratch: `{chain['rebuild']}`." if chain and chain.get("rebuild") else ""
     )
     results, report, why = nested(evaluation["results"]), None, f"`{base_eval}` not found"
+    oracle_path = base_eval.parent / ORACLE_EVAL
+    oracle = json.loads(oracle_path.read_text()) if oracle_path.is_file() else None
     if base_eval.is_file():
         base = json.loads(base_eval.read_text())
         try:
-            report = combine(base, {label: evaluation})
+            report = combine(base, {label: evaluation}, oracle_eval=oracle)
         except ValueError as err:
             why = f"not compared with `{base_eval}`: {err}"
         else:
             base_rows = nested(base["results"])
-            results = {c: {**{k: base_rows[c][k] for k in (TRUE, NOMINAL)}, **rows}
+            oracle_rows = nested(oracle["results"]) if oracle else base_rows
+            key = ADAPTABLE if oracle else TRUE
+            results = {c: {key: oracle_rows[c][key], NOMINAL: base_rows[c][NOMINAL], **rows}
                        for c, rows in results.items() if c in report["conditions"]}  # fmt: skip
+    sources = f"`{base_eval}`" + (f" and `{oracle_path}`" if oracle else "")
     note = (
         f"Evaluated with the shipped base policy on the trials of its card; Oracle and No "
-        f"Adaptation from `{base_eval}`, the same trials.{rebuild}"
+        f"Adaptation from {sources}, the same trials.{rebuild}"
         if report
         else f"Evaluated with the shipped base policy on the trials of its card ({why}).{rebuild}"
     )
-    lines = ["## Headline", "", *comparison_table(results), "", note, ""]
+    names = {ADAPTABLE: "Oracle"} if oracle else None
+    lines = ["## Headline", "", *comparison_table(results, names), "", note, ""]
     return lines + (adaptation_lines(report, rows=False) + [""] if report else [])
 
 

@@ -102,10 +102,11 @@ def results_page(root: str | Path) -> list[str]:
         lines += _section(
             "Adapters in closed loop beside the Oracle and No Adaptation",
             adaptation_lines(_read(paper / "adaptation.json"), rows=False),
-            "Rows: the shipped adapters and the ceiling of any explicit adapter "
-            "(`Explicit_ceiling`: the base policy told the truth in exactly the columns an "
-            "explicit adapter estimates, the canonical PD gains elsewhere). The paper's target "
-            "is the share of the gap closed, >= 0.8. Every row of every condition is in "
+            "The Oracle is the base policy told the truth in exactly the columns the adapters "
+            "estimate and the canonical values elsewhere (`artifacts/base_policy/"
+            "eval_adaptable.json`): the ceiling of an explicit adapter. The paper's target is "
+            "the share of the gap closed, >= 0.8. Every row of every condition, the base policy "
+            "told every true value (Oracle (all)) included, is in "
             "`artifacts/paper_eval/adaptation.json`.",
         )
     lines += paper_experiment_lines(paper)

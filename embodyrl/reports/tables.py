@@ -10,7 +10,7 @@ from __future__ import annotations
 from collections.abc import Iterable, Mapping
 from typing import Any
 
-from embodyrl.eval.descriptions import ADAPTIVE, LABELS, NOMINAL, TRUE
+from embodyrl.eval.descriptions import ADAPTABLE, ADAPTIVE, LABELS, NOMINAL, TRUE
 from embodyrl.eval.estimates import COLUMNS as ESTIMATED_COLUMNS
 
 Results = Mapping[str, Mapping[str, Mapping[str, Any]]]
@@ -66,16 +66,18 @@ def command_cell(s: Mapping[str, Any]) -> str:
     return f"{s['cmd_vx']:.2f}, {s['cmd_vy']:.2f}, {s['cmd_yaw_rate']:.2f}"
 
 
-def comparison_table(results: Results) -> list[str]:
-    """Per condition: Oracle (true description) against No Adaptation (nominal) and, when
-    evaluated, the adaptive policy, on the same trials: survival with its 95 % Wilson
-    interval, world-frame distance along the command (achieved / commanded, m) and return
-    (mean ± 95 % CI half-width)."""
+def comparison_table(results: Results, labels: Mapping[str, str] | None = None) -> list[str]:
+    """Per condition: Oracle (true description; or the adapters' columns, ``adaptable``)
+    against No Adaptation (nominal) and, when evaluated, the adaptive policy, on the same
+    trials: survival with its 95 % Wilson interval, world-frame distance along the command
+    (achieved / commanded, m) and return (mean ± 95 % CI half-width). ``labels`` renames rows
+    (default :data:`~embodyrl.eval.descriptions.LABELS`)."""
     rows = nested(results)
-    probes = [d for d in (TRUE, NOMINAL, ADAPTIVE) if any(d in r for r in rows.values())]
+    names = {**LABELS, **(labels or {})}
+    probes = [d for d in (TRUE, ADAPTABLE, NOMINAL, ADAPTIVE) if any(d in r for r in rows.values())]
     head = ["condition", "command (vx, vy, yaw)"]
     for d in probes:
-        label = LABELS[d]
+        label = names[d]
         head += [f"{label}: survival [95% CI]", f"{label}: distance (m)", f"{label}: return"]
     body = []
     for cond, by_desc in rows.items():

@@ -295,3 +295,33 @@ def test_a_conversion_of_other_weights_is_refused():
     evals["latent"]["protocol"]["policy_md5s"] = ["c" * 32, "d" * 32]
     with pytest.raises(ValueError, match=r"latent evaluation: protocol.checkpoint_md5 is 'c+'"):
         combine(base_eval(), evals)
+
+
+def oracle_eval(offset: float = -4.0) -> dict:
+    """descriptions=[adaptable] on the base's trials: the Oracle of the adapters' columns."""
+    results = {c: {"adaptable": row(o + offset)} for c, (o, _) in BASE_RETURNS.items()}
+    return {"protocol": copy.deepcopy(PROTOCOL), "results": results}
+
+
+def test_the_oracle_of_the_adapters_columns_sets_the_gap_and_all_truth_is_a_reference_row():
+    data = combine(base_eval(), adapters(), oracle_eval=oracle_eval())
+    fr = data["conditions"]["fr_leg_0.3"]
+    assert data["oracle"] == "adaptable" and fr["gap"]["oracle_return"] == 56.0
+    assert fr["share_closed"]["explicit"] == pytest.approx((55.0 - 40.0) / (56.0 - 40.0))
+    assert list(fr["rows"]) == ["adaptable", "true", "explicit", "latent", "nominal"]
+    text = "\n".join(adaptation_lines(data))
+    assert "| fr_leg_0.3 | Oracle | " in text and "| fr_leg_0.3 | Oracle (all) | " in text
+    assert "| fr_leg_0.3 | yes | 56.0 ± 2.0 | 40.0 ± 2.0 | 16.0 |" in text
+    assert "told the truth in the adapters' columns" in text
+    assert combine(base_eval(), adapters())["oracle"] == "true"  # without it: the true row
+
+
+def test_an_oracle_evaluation_of_other_trials_or_without_the_condition_is_refused_or_dropped():
+    other = oracle_eval()
+    other["protocol"]["seed"] = 9
+    with pytest.raises(ValueError, match=r"oracle evaluation: protocol.seed is 9"):
+        combine(base_eval(), adapters(), oracle_eval=other)
+    partial = oracle_eval()
+    del partial["results"]["fl_locked"]
+    data = combine(base_eval(), adapters(), oracle_eval=partial)
+    assert data["protocol"]["dropped_conditions"] == ["fl_locked"]

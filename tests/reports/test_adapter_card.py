@@ -151,8 +151,10 @@ def test_the_headline_sets_the_adapter_beside_the_base_policys_rows_on_the_same_
     base.mkdir()
     protocol = {"trials": 4, "seed": 0, "episode_s": 10.0, "band": {"sensor_noise": True},
                 "failure": {"joint_speed_limit": 15.0}, "checkpoint_md5": "a" * 32}  # fmt: skip
-    base_eval = {"protocol": protocol,
-                 "results": {"fr_leg_0.1": {"true": _ret(110.0), "nominal": _ret(90.0)}}}
+    base_eval = {
+        "protocol": protocol,
+        "results": {"fr_leg_0.1": {"true": _ret(110.0), "nominal": _ret(90.0)}},
+    }
     (base / "eval.json").write_text(json.dumps(base_eval))
     adaptive = {"protocol": protocol, "results": {"fr_leg_0.1": {"adaptive": _ret(100.0)}}}
     (out / "eval.json").write_text(json.dumps(adaptive))
@@ -161,6 +163,11 @@ def test_the_headline_sets_the_adapter_beside_the_base_policys_rows_on_the_same_
     assert "Oracle: return" in headline and "No Adaptation: return" in headline
     assert "| fr_leg_0.1 | yes | 110.0 ± 1.0 | 90.0 ± 1.0 | 20.0 | 0.50 |" in headline
     assert "Explicit, closes >= 80% of the gap" in headline
+    adaptable = {"protocol": protocol, "results": {"fr_leg_0.1": {"adaptable": _ret(105.0)}}}
+    (base / "eval_adaptable.json").write_text(json.dumps(adaptable))  # the decided Oracle
+    told = render_adapter_card(out, base_policy=base / "policy.pt").read_text()
+    assert "| fr_leg_0.1 | yes | 105.0 ± 1.0 | 90.0 ± 1.0 | 15.0 | 0.67 |" in told
+    assert "and `" + str(base / "eval_adaptable.json") + "`" in told
     (base / "eval.json").write_text(json.dumps({**base_eval, "protocol": {**protocol, "seed": 1}}))
     other = render_adapter_card(out, base_policy=base / "policy.pt").read_text()
     assert "not compared with" in other and "protocol.seed is 0" in other

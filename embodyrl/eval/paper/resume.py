@@ -5,9 +5,9 @@ and the adapter or the implicit policy) and the commit it ran at. A rerun into t
 must share the experiment's trials (its resolved config without the model keys: trials, seed,
 band, conditions, steps). Of the models it runs, it keeps the saved pairs whose files are
 byte-identical, or whose files were converted into today's (an inference checkpoint's
-``converted_from``: the same weights), and reruns the others; the pairs of models it does not run stay in the file.
-So replacing one adapter, or adding a model, reruns only that model's pairs, on the same
-trials as the rest.
+``converted_from``: the same weights), and reruns the others; the pairs of models it does not
+run stay in the file. So replacing one adapter, or adding a model, reruns only that model's
+pairs, on the same trials as the rest.
 """
 
 from __future__ import annotations
@@ -69,8 +69,10 @@ def _same_weights(
     saved: Mapping[str, str] | None, now: Mapping[str, str], aliases: Mapping[str, set[str]]
 ) -> bool:
     """Whether a pair saved with files ``saved`` ran the weights of today's files ``now``."""
-    return saved is not None and saved.keys() == now.keys() and all(
-        saved[role] in aliases.get(sha, {sha}) for role, sha in now.items()
+    return (
+        saved is not None
+        and saved.keys() == now.keys()
+        and all(saved[role] in aliases.get(sha, {sha}) for role, sha in now.items())
     )
 
 
