@@ -38,14 +38,22 @@ def _ret(r: Mapping[str, Any]) -> str:
     return f"{r['return']:.1f} [{r['return_ci_low']:.1f}, {r['return_ci_high']:.1f}]"
 
 
+def _short(commit: str) -> str:
+    """12 hex digits, keeping a ``-dirty`` mark (a tree with uncommitted changes)."""
+    return commit[:12] + ("-dirty" if commit.endswith("-dirty") else "")
+
+
 def _protocol(tables: Mapping[str, Any]) -> str:
     p = tables.get("protocol", {})
     cfg = p.get("config", {})
     trials = cfg.get("trials", "?")
+    ran = sorted({_short(r["commit"]) for rows in tables.get("results", {}).values()
+                  for r in rows.values() if r.get("commit")})  # fmt: skip
+    pairs = f" (its pairs ran at {', '.join(f'`{c}`' for c in ran)})" if ran else ""
     return (
         f"`{p.get('command', 'python recipes/evaluate.py experiment=' + p.get('experiment', '?'))}`"
-        f" at commit `{str(p.get('commit', '?'))[:12]}`, {trials} trials per (condition, model), "
-        f"seed {cfg.get('seed', 2027)}; every model on the same trials."
+        f" at commit `{_short(str(p.get('commit', '?')))}`{pairs}, {trials} trials per (condition, "
+        f"model), seed {cfg.get('seed', 2027)}; every model on the same trials."
     )
 
 

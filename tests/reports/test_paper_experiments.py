@@ -41,6 +41,17 @@ def test_hardware_rows_sit_beside_the_papers_numbers(tmp_path):
     assert "| payload_5kg | No Adaptation |" in text
 
 
+def test_the_protocol_line_names_every_commit_its_pairs_ran_at_dirty_marks_kept(tmp_path):
+    a, b = "a" * 40, "b" * 40 + "-dirty"
+    results = {"payload_5kg": {"explicit": row(5.0, commit=b), "no_adaptation": row(4.0, commit=a)}}
+    protocol = {"command": "python recipes/evaluate.py experiment=hardware", "commit": b}
+    write(tmp_path, "hardware", {"results": results, "normalised": {}, "protocol": protocol})
+    text = "\n".join(paper_experiment_lines(tmp_path))
+    assert (
+        f"at commit `{'b' * 12}-dirty` (its pairs ran at `{'a' * 12}`, `{'b' * 12}-dirty`)" in text
+    )
+
+
 def test_abrupt_settling_against_the_targets(tmp_path):
     traces = {"dt": 0.1, "truth_mean": [0.0] * 3 + [5.0] * 5,  # the mean inside from step 4
               "estimate_mean": [0.0] * 3 + [2.0, 4.5, 5.2, 4.9, 5.0]}  # fmt: skip
