@@ -13,6 +13,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+from embodyrl.eval.descriptions import TRUE
 from embodyrl.reports.adaptation import adaptation_lines
 from embodyrl.reports.adapter_sweep import sweep_lines
 from embodyrl.reports.benchmarks import benchmark_lines
@@ -94,8 +95,13 @@ def results_page(root: str | Path) -> list[str]:
         *_section("Shipped models", headline_lines(root, "../artifacts")),
     ]
     lines += _section(
-        "Base policy: told the truth (Oracle) against the canonical Go2 (No Adaptation)",
-        [*comparison_table(base["results"]), "", criteria_sentence(base.get("criteria", {}))],
+        "Base policy: told every true value (Oracle (all)) against the canonical Go2 "
+        "(No Adaptation)",
+        [
+            *comparison_table(base["results"], {TRUE: "Oracle (all)"}),
+            "",
+            criteria_sentence(base.get("criteria", {})),
+        ],  # fmt: skip
         protocol_line(base.get("protocol")),
     )
     if (paper / "adaptation.json").is_file():
