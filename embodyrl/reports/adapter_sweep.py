@@ -9,9 +9,17 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+from embodyrl.data.body_errors import CLASSES, REACHING_SCALE
 from embodyrl.reports.tables import markdown_table
 
-__all__ = ["PAPER_TABLE_I", "plot_sweep", "sweep_lines"]
+__all__ = [
+    "PAPER_TABLE_I",
+    "body_columns",
+    "body_lines",
+    "plot_sweep",
+    "ranking_line",
+    "sweep_lines",
+]
 
 #: The paper's Table I: validation RMSE of the explicit adapter per temporal encoder.
 PAPER_TABLE_I = {"mlp": 2.53e-2, "gru": 2.28e-2, "lstm": 2.02e-2, "transformer": 2.39e-2}
@@ -35,6 +43,23 @@ def _num(value: Any) -> str:
 
 def _is_encoders(data: Mapping) -> bool:
     return data.get("sweep") == "encoders"
+
+
+def body_columns(errors: Mapping[str, Any] | None) -> dict[str, float | None]:
+    """The restricted leg's width RMSE and bias on bodies whose restriction reaches the gait
+    and on those where it cannot, and the trunk-mass RMSE (kg), from a variant's
+    ``body_errors`` (None where it has none)."""
+    by_class = (errors or {}).get("by_class", {})
+    out = {}
+    for klass in CLASSES[:2]:  # reaching, unreached (intact bodies have no restriction)
+        width = by_class.get(klass, {}).get("width", {})
+        out[f"width_rmse_{klass}"] = width.get("rmse")
+        out[f"width_bias_{klass}"] = width.get("bias")
+    masses = [c["mass"] for c in by_class.values()]
+    total = sum(m["windows"] for m in masses)
+    pooled = (sum(m["rmse"] ** 2 * m["windows"] for m in masses) / total) ** 0.5 if total else None
+    out["mass_rmse_kg"] = pooled
+    return out
 
 
 def sweep_lines(data: dict) -> list[str]:
@@ -68,7 +93,49 @@ def sweep_lines(data: dict) -> list[str]:
         "",
         OURS + (" " + PAPER_NOTE if paper else ""),
     ]
-    return lines
+    if paper:
+        lines += ["", ranking_line(variants)]
+    return lines + body_lines(variants)
+
+
+def ranking_line(variants: Mapping[str, Any]) -> str:
+    """Our encoders best first beside the paper's Table I order, and whether they agree."""
+    ours = sorted(variants, key=lambda n: variants[n]["val_rmse"]["all_norm"])
+    encs = [variants[n]["adapter"]["encoder"] for n in ours]
+    theirs = sorted((e for e in encs if e in PAPER_TABLE_I), key=PAPER_TABLE_I.get)
+    same = [e for e in encs if e in PAPER_TABLE_I] == theirs
+    return (f"Ranking, best first: ours {', '.join(encs)}; the paper's {', '.join(theirs)} "
+            f"({'the same order' if same else 'a different order'}).")  # fmt: skip
+
+
+def body_lines(variants: Mapping[str, Any]) -> list[str]:
+    """The restricted leg's width error where the restriction reaches the gait and where it
+    cannot, and the trunk-mass error, per variant with ``body_errors`` (none: no lines)."""
+    rows = []
+    for name, e in variants.items():
+        if e.get("body_errors"):
+            c = body_columns(e["body_errors"])
+            widths = [_fixed(c[f"width_{s}_{k}"]) for k in CLASSES[:2] for s in ("rmse", "bias")]
+            rows.append([name, *widths, _fixed(c["mass_rmse_kg"])])
+    if not rows:
+        return []
+    head = ["variant", "width RMSE, reaching", "width bias, reaching", "width RMSE, unreached",
+            "width bias, unreached", "trunk mass RMSE (kg)"]  # fmt: skip
+    return [
+        "",
+        "Errors by body, on the validation split: the restricted leg's joint-range width "
+        "(estimate - truth, range / pi rad, the mean over its three joints) on bodies whose "
+        f"restriction reaches the gait (scale <= {REACHING_SCALE}: the identifiability probe "
+        "tells them from the intact robot) and on those where it cannot (scale above it and "
+        "below 1: the gait never meets the limit, so no estimator sees it), and the trunk-mass "
+        "offset's RMSE over every body.",
+        "",
+        *markdown_table(head, rows),
+    ]
+
+
+def _fixed(value: float | None) -> str:
+    return "-" if value is None or not math.isfinite(value) else f"{value:.3f}"
 
 
 def plot_sweep(data: dict, path: str | os.PathLike) -> Path:

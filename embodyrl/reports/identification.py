@@ -11,28 +11,10 @@ from pathlib import Path
 from typing import Any
 
 from embodyrl.config_utils import to_plain
-from embodyrl.data.body_errors import CLASSES
 from embodyrl.io import atomic_write
-from embodyrl.reports.adapter_sweep import GROUPS, PAPER_TABLE_I, plot_sweep
+from embodyrl.reports.adapter_sweep import GROUPS, PAPER_TABLE_I, body_columns, plot_sweep
 
-__all__ = ["body_columns", "identification_rows", "write_identification"]
-
-
-def body_columns(errors: Mapping[str, Any] | None) -> dict[str, float | None]:
-    """The restricted leg's width RMSE and bias on bodies whose restriction reaches the gait
-    and on those where it cannot, and the trunk-mass RMSE (kg), from a variant's
-    ``body_errors`` (None where it has none)."""
-    by_class = (errors or {}).get("by_class", {})
-    out = {}
-    for klass in CLASSES[:2]:  # reaching, unreached (intact bodies have no restriction)
-        width = by_class.get(klass, {}).get("width", {})
-        out[f"width_rmse_{klass}"] = width.get("rmse")
-        out[f"width_bias_{klass}"] = width.get("bias")
-    masses = [c["mass"] for c in by_class.values()]
-    total = sum(m["windows"] for m in masses)
-    pooled = (sum(m["rmse"] ** 2 * m["windows"] for m in masses) / total) ** 0.5 if total else None
-    out["mass_rmse_kg"] = pooled
-    return out
+__all__ = ["identification_rows", "write_identification"]
 
 
 def identification_rows(tables: Mapping[str, Mapping[str, Any]]) -> list[dict[str, Any]]:

@@ -11,7 +11,7 @@ from embodyrl.data.body_errors import REACHING_SCALE, body_errors
 from embodyrl.data.dataset import EmbodimentDataset
 from embodyrl.envs.description import JOINT_COLUMNS
 from embodyrl.modules.adaptive_policy import canonical_joint_description
-from embodyrl.reports.identification import body_columns
+from embodyrl.reports.adapter_sweep import body_columns, body_lines
 from tests.data.conftest import ROOT
 
 COLUMNS = ("nominal", "torque_limit", "range_min", "range_max")
@@ -80,6 +80,19 @@ def test_the_table_columns_pool_the_mass_rmse_over_classes_by_their_windows():
     assert row["width_rmse_unreached"] is None  # no such bodies
     assert row["mass_rmse_kg"] == pytest.approx(((1.0 + 3 * 4.0) / 4) ** 0.5)
     assert body_columns(None) == dict.fromkeys(row)  # a latent variant: empty columns
+
+
+def test_the_results_page_table_has_a_row_per_explicit_variant_and_none_for_latent_ones():
+    body = {
+        "width": {"rmse": 0.3, "bias": -0.25, "windows": 2},
+        "mass": {"rmse": 0.8, "windows": 2},
+    }
+    variants = {"lstm": {"body_errors": {"by_class": {"reaching": body}}}, "latent": {}}
+    lines = body_lines(variants)
+    rows = [line for line in lines if line.startswith("| lstm")]
+    assert rows == ["| lstm | 0.300 | -0.250 | - | - | 0.800 |"]
+    assert not any(line.startswith("| latent") for line in lines)
+    assert body_lines({"latent": {"body_errors": None}}) == []  # no explicit variant: no table
 
 
 def test_the_reaching_scale_is_the_probes_largest_identifiable_fr_scale():

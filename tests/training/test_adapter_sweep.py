@@ -10,7 +10,7 @@ from omegaconf import OmegaConf
 
 import embodyrl.training.adapter_sweep as sweep
 from embodyrl.data import Collection
-from embodyrl.reports.adapter_sweep import plot_sweep, sweep_lines
+from embodyrl.reports.adapter_sweep import plot_sweep, ranking_line, sweep_lines
 from tests.data.conftest import ROOT, tiny_config
 from tests.data.test_adapter_sl_training import _one_thread  # noqa: F401 (autouse: one thread)
 
@@ -87,6 +87,21 @@ def test_sweep_trains_each_variant_on_one_budget_and_a_rerun_skips_finished(
     for kind in ("encoders", "windows"):
         png = plot_sweep({**data, "sweep": kind}, tmp_path / f"{kind}.png")
         assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_the_encoder_ranking_is_compared_with_the_papers_order():
+    def variant(enc, rmse):
+        return {"val_rmse": {"all_norm": rmse}, "adapter": {"encoder": enc, "window": 20}}
+
+    def ranking(**rmse):
+        variants = {enc: variant(enc, r) for enc, r in rmse.items()}
+        return ranking_line(variants)
+
+    assert ranking(mlp=0.9, lstm=0.5, gru=0.6, transformer=0.7) == (
+        "Ranking, best first: ours lstm, gru, transformer, mlp; the paper's lstm, gru, "
+        "transformer, mlp (the same order)."
+    )
+    assert ranking(lstm=0.9, gru=0.5).endswith("the paper's lstm, gru (a different order).")
 
 
 def test_named_sweeps():
