@@ -22,6 +22,8 @@ def git_commit() -> str:
 
 
 LINEAGE_COUNTERS = ("iteration", "frames", "wall_clock_s", "resumes")
+#: A lineage entry's ``actor`` for a run of the implicit policy (``config.implicit`` set).
+IMPLICIT_ACTOR = "implicit"
 #: The chain frozen beside an exported checkpoint (a model card's ``lineage.json``).
 LINEAGE_FILE = "lineage.json"
 
@@ -41,11 +43,13 @@ def _frozen_chain(checkpoint: Path, state: Mapping[str, Any]) -> list[dict[str, 
 
 
 def _entry(state: Mapping[str, Any]) -> dict[str, Any]:
-    """A checkpoint's lineage entry: its run name and ``LINEAGE_COUNTERS``."""
-    c = state["counters"]
+    """A checkpoint's lineage entry: its run name and ``LINEAGE_COUNTERS``, and ``actor:
+    implicit`` for an implicit policy's run (a URMA run's entry has no ``actor``)."""
+    c, cfg = state["counters"], state.get("config", {})
     return {
-        "run_name": state.get("config", {}).get("run_name", "?"),
+        "run_name": cfg.get("run_name", "?"),
         **{k: c[k] for k in LINEAGE_COUNTERS},
+        **({"actor": IMPLICIT_ACTOR} if cfg.get("implicit") else {}),
     }
 
 

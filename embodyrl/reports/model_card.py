@@ -170,6 +170,7 @@ def render_card(out_dir: str | Path, state: Mapping[str, Any] | None = None) -> 
     size_mb = (out / "policy.pt").stat().st_size / 2**20
     rebuild = read_lineage(out / LINEAGE)["rebuild"] if (out / LINEAGE).is_file() else None
     source = state.get("converted_from")
+    chain = card_lineage(out, state)
     lines = [
         f"# {out.name}",
         "",
@@ -200,7 +201,7 @@ def render_card(out_dir: str | Path, state: Mapping[str, Any] | None = None) -> 
         *[f"- trained at commit `{c}`" for c in dict.fromkeys(state.get("commits", []))],
         f"- exported at commit `{evaluation.get('exported_at', protocol.get('commit', '?'))}`",
         f"- frames: {c['frames']:,} in {c['iteration']} PPO iterations (last stage)",
-        *budget_lines(state, out.parent / "base_policy" / LINEAGE),
+        *budget_lines(state, out.parent / "base_policy" / LINEAGE, chain),
         f"- wall-clock: {c['wall_clock_s'] / 60:.1f} min (training loop, all segments)",
         f"- resumes: {c['resumes']}",
         "",
@@ -208,7 +209,7 @@ def render_card(out_dir: str | Path, state: Mapping[str, Any] | None = None) -> 
         "",
         *evaluation_lines(evaluation),
         "",
-        *_lineage_lines(card_lineage(out, state)),
+        *_lineage_lines(chain),
     ]  # fmt: skip
     if (out / "learning_curve.png").is_file():
         lines += ["## Learning curve", "", "![learning curve](learning_curve.png)", ""]

@@ -38,3 +38,23 @@ def test_no_budget_line_for_urma_or_without_the_base_lineage(tmp_path):
     urma = {**implicit_state(400), "config": {"implicit": None, "env": {}}}
     assert budget_lines(urma, lineage(tmp_path)) == []
     assert budget_lines(implicit_state(400), tmp_path / "missing.json") == []
+
+
+def test_a_pipelines_implicit_stages_count_together_and_the_urma_ancestors_do_not(tmp_path):
+    chain = [  # newest first, as a card's lineage
+        {"run_name": "trim", "frames": 150, "actor": "implicit", "init_from": "s1.pt"},
+        {"run_name": "s1", "frames": 250, "actor": "implicit", "init_from": "nominal.pt"},
+        {"run_name": "nominal", "frames": 100},  # the URMA policy both started from
+    ]
+    (line,) = budget_lines(implicit_state(150), lineage(tmp_path), chain)
+    assert "400 frames in 2 stages from `nominal.pt`" in line and "0.50 of" in line
+
+
+def test_an_implicit_runs_lineage_entry_says_so_and_a_urma_runs_does_not(tmp_path):
+    from embodyrl.provenance import lineage as chain_of
+
+    counters = {"iteration": 1, "frames": 10, "wall_clock_s": 1.0, "resumes": 0}
+    (entry,) = chain_of({**implicit_state(10), "counters": counters, "init_from": None})
+    assert entry["actor"] == "implicit"
+    (urma,) = chain_of({"config": {"implicit": None}, "counters": counters})
+    assert "actor" not in urma
