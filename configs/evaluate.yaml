@@ -9,6 +9,9 @@ defaults:
 size: full        # full | smoke (the experiment file's smoke: overrides)
 out_dir: null     # default: runs/evaluate/<experiment>_<size>
 wandb_mode: offline   # offline | online | disabled: the table and plots as one W&B run
+seed_from: null   # a published experiment (its folder; with experiment=all their parent, e.g.
+                  # artifacts/paper_eval): a new out_dir starts from its pairs, so only models
+                  # whose files differ or that are added run (+experiment.implicit=<ckpt>)
 
 hydra:
   run:

@@ -10,7 +10,8 @@ python recipes/evaluate.py experiment=hardware size=smoke   # tiny, for tests
 
 The experiment's settings are checked before any work; results go to ``out_dir`` with a
 ``partial.json`` after every (condition, model) pair (identification: after every adapter),
-so the same command resumes.
+so the same command resumes. ``seed_from=artifacts/paper_eval/hardware`` starts a new out_dir from
+the published pairs: only models whose files differ (or that it adds) run.
 """
 
 from __future__ import annotations
@@ -25,7 +26,8 @@ from omegaconf import DictConfig
 
 from embodyrl.config_utils import to_plain
 from embodyrl.eval.paper.outputs import write_outputs
-from embodyrl.eval.paper.run import make_setup, run_experiment
+from embodyrl.eval.paper.resume import seed_partial, seed_sources
+from embodyrl.eval.paper.run import PARTIAL, make_setup, run_experiment
 from embodyrl.eval.paper.suite import ALL, planned
 from embodyrl.eval.paper.wandb_log import check_mode, log_experiment
 from embodyrl.provenance import git_commit
@@ -40,6 +42,8 @@ def main(cfg: DictConfig) -> None:
     plan = planned(name, to_plain(cfg.experiment), cfg.size, checkers)  # all checked first
     check_mode(cfg.wandb_mode)
     root = Path(cfg.out_dir or f"runs/evaluate/{name}_{cfg.size}")
+    evaluated = [n for n, (spec, _) in plan.items() if spec.get("kind") != KIND]  # not trained
+    seeds = seed_sources(cfg.seed_from, evaluated, name == ALL)  # checked before any work too
     for exp_name, (spec, exp) in plan.items():
         out_dir = root / exp_name if name == ALL else root
         if name == ALL:
@@ -50,6 +54,8 @@ def main(cfg: DictConfig) -> None:
         if trains:
             results = run_identification(exp, out_dir)
         else:
+            if exp_name in seeds and seed_partial(out_dir / PARTIAL, seeds[exp_name]):
+                print(f"{out_dir / PARTIAL}: started from {seeds[exp_name]}")
             setup = make_setup(exp)
             protocol["sources"] = setup.sources
             results = run_experiment(setup, out_dir, protocol)

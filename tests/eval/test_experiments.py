@@ -17,6 +17,7 @@ import yaml
 from embodyrl.checkpoint import load_checkpoint
 from embodyrl.eval.paper.config import experiment_config
 from embodyrl.eval.paper.outputs import write_outputs
+from embodyrl.eval.paper.resume import seed_partial
 from embodyrl.eval.paper.run import condition_groups, make_setup, run_experiment, run_group
 from embodyrl.eval.paper.suite import planned
 from embodyrl.io import file_sha256
@@ -54,6 +55,10 @@ def test_hardware_smoke_writes_the_table_and_resumes_without_rerunning(tmp_path)
     again: list[str] = []
     _, resumed, _ = run("hardware", tmp_path, again)
     assert again == [] and resumed == json.loads(json.dumps(results))  # nothing reran
+    seeded = tmp_path / "seeded"  # a new folder started from the published results
+    assert seed_partial(seeded / "partial.json", tmp_path) == seeded / "partial.json"
+    _, from_published, _ = run("hardware", seeded, again)
+    assert again == [] and from_published == resumed
 
 
 def test_a_rerun_with_a_new_adapter_reruns_only_its_pairs_on_the_same_trials(tmp_path):

@@ -5,7 +5,10 @@ from __future__ import annotations
 
 import json
 
-from embodyrl.eval.paper.resume import TRIALS, saved_pairs
+import pytest
+
+from embodyrl.eval.paper.config import experiment_config
+from embodyrl.eval.paper.resume import TRIALS, saved_pairs, seed_partial, seed_sources, trial_config
 
 TRIALS_CFG = {"seed": 2027, "trials": 4}
 
@@ -42,3 +45,42 @@ def test_without_aliases_only_identical_files_are_kept(tmp_path):
            "implicit": {}}  # fmt: skip
     kept, _, rerun = saved_pairs(path, TRIALS_CFG, now)
     assert set(kept["c"]) == {"no_adaptation", "implicit"} and rerun == 1
+
+
+def published(tmp_path, **extra):
+    folder = tmp_path / "published"
+    folder.mkdir(parents=True)
+    spec = {"kind": "hardware", "trials": 3, "conditions": ["payload_5kg"]}
+    doc = {"protocol": {"size": "full", "config": spec}, "results": {"payload_5kg": {}}, **extra}
+    (folder / "results.json").write_text(json.dumps(doc))
+    return folder, trial_config(experiment_config(spec))
+
+
+def test_a_folder_starts_from_published_results_with_their_trials(tmp_path):
+    folder, trials = published(tmp_path)  # written before results recorded their trials
+    partial = tmp_path / "out" / "partial.json"
+    assert seed_partial(partial, folder) == partial
+    saved = json.loads(partial.read_text())
+    assert saved[TRIALS] == json.loads(json.dumps(trials)) and saved["results"] == {
+        "payload_5kg": {}
+    }
+    partial.write_text("{}")  # a run under way is never overwritten
+    assert seed_partial(partial, folder / "results.json") is None and partial.read_text() == "{}"
+    recorded, _ = published(tmp_path / "b", trials={"seed": 5})
+    seed_partial(tmp_path / "c.json", recorded)
+    assert json.loads((tmp_path / "c.json").read_text())[TRIALS] == {"seed": 5}
+
+
+def test_seeding_refuses_what_holds_no_pairs(tmp_path):
+    with pytest.raises(FileNotFoundError, match="seed_from=.*not found"):
+        seed_partial(tmp_path / "p.json", tmp_path / "nowhere")
+    (tmp_path / "encoders.json").write_text(json.dumps({"variants": {}}))
+    with pytest.raises(ValueError, match="not an evaluation experiment's results"):
+        seed_partial(tmp_path / "p.json", tmp_path / "encoders.json")
+    with pytest.raises(ValueError, match="identification trains"):
+        seed_sources("artifacts/paper_eval", [], every=True)
+    with pytest.raises(FileNotFoundError, match="no results.json for abrupt"):
+        seed_sources(str(tmp_path), ["abrupt"], every=True)
+    folder, _ = published(tmp_path)
+    assert seed_sources(str(folder), ["hardware"], every=False) == {"hardware": folder}
+    assert seed_sources(None, ["hardware"], every=False) == {}

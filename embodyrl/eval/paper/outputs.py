@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from embodyrl.eval.paper.config import LABELS, ExperimentConfig
+from embodyrl.eval.paper.resume import TRIALS, trial_config
 from embodyrl.eval.paper.run import sweep_point
 from embodyrl.eval.plots import figure_grid, save_figure
 from embodyrl.eval.srel import srel_means, srel_point
@@ -113,7 +114,7 @@ def flat_rows(results: Mapping[str, Mapping[str, Any]]) -> list[dict[str, Any]]:
 
 def write_tables(out_dir: Path, results: Mapping, cfg: ExperimentConfig, protocol: dict) -> dict:
     """``results.json`` (everything, with S_rel and its means) and ``table.csv``."""
-    tables: dict[str, Any] = {"protocol": protocol, "results": results}
+    tables: dict[str, Any] = {"protocol": protocol, TRIALS: trial_config(cfg), "results": results}
     srel = srel_table(results)
     tables["s_rel"] = srel
     models = sorted({m for by in srel.values() for m in by})

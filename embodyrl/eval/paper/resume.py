@@ -7,7 +7,9 @@ band, conditions, steps). Of the models it runs, it keeps the saved pairs whose 
 byte-identical, or whose files were converted into today's (an inference checkpoint's
 ``converted_from``: the same weights), and reruns the others; the pairs of models it does not
 run stay in the file. So replacing one adapter, or adding a model, reruns only that model's
-pairs, on the same trials as the rest.
+pairs, on the same trials as the rest. :func:`seed_partial` starts a folder from a published
+experiment (``artifacts/paper_eval/<name>``), so a model added to the published tables runs its
+own pairs only.
 """
 
 from __future__ import annotations
@@ -18,22 +20,27 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from embodyrl.eval.paper.config import ExperimentConfig
+from embodyrl.eval.paper.config import ExperimentConfig, experiment_config
 from embodyrl.inference import checkpoint_digests
-from embodyrl.io import file_sha256
+from embodyrl.io import atomic_write, file_sha256
 
 #: Experiment-config keys that say which models run and from which files, not which trials.
 MODEL_KEYS = ("models", "policy", "adapters", "implicit")
 #: The key of ``partial.json`` that holds :func:`trial_config`.
 TRIALS = "trials"
+#: An experiment's published results file (``recipes/evaluate.py`` writes it into out_dir).
+RESULTS = "results.json"
 #: Models that run the base policy with an adapter (the others: told a description).
 ADAPTIVE = ("explicit", "latent")
 
 __all__ = [
     "MODEL_KEYS",
+    "RESULTS",
     "TRIALS",
     "model_fingerprints",
     "saved_pairs",
+    "seed_partial",
+    "seed_sources",
     "trial_config",
     "weight_aliases",
 ]
@@ -113,3 +120,56 @@ def saved_pairs(
             else:
                 rerun += 1
     return kept, others, rerun
+
+
+def seed_partial(partial: str | Path, published: str | Path) -> Path | None:
+    """Start the partial results ``partial`` from a published experiment (its folder or its
+    ``results.json``): its pairs become the saved pairs that the run keeps where their files
+    are unchanged. Nothing is written when ``partial`` exists (that run resumes); returns the
+    file written, or None. The published trials are its recorded ``trials`` or, in a file
+    written before they were recorded, those of its ``protocol.config`` at its size; a run
+    whose trials differ is refused by :func:`saved_pairs`.
+
+    Raises:
+        FileNotFoundError: no results file at ``published``.
+        ValueError: the file is not an evaluation experiment's results (the message says why).
+    """
+    src = Path(published)
+    src = src / RESULTS if src.is_dir() else src
+    if not src.is_file():
+        raise FileNotFoundError(f"seed_from={published}: {src} not found")
+    doc = json.loads(src.read_text())
+    protocol = doc.get("protocol") or {}
+    if not isinstance(doc.get("results"), dict) or not (TRIALS in doc or "config" in protocol):
+        raise ValueError(
+            f"seed_from={published}: {src} is not an evaluation experiment's results (it needs "
+            f"'results' and '{TRIALS}' or 'protocol.config'; experiment=identification trains, "
+            "it has no pairs)"
+        )
+    out = Path(partial)
+    if out.is_file():
+        return None
+    trials = doc.get(TRIALS) or trial_config(
+        experiment_config(protocol["config"], protocol.get("size", "full"))
+    )
+    body = {"protocol": protocol, TRIALS: trials, "results": doc["results"]}
+    out.parent.mkdir(parents=True, exist_ok=True)
+    return atomic_write(out, json.dumps(body) + "\n")
+
+
+def seed_sources(seed_from: str | None, experiments: list[str], every: bool) -> dict[str, Path]:
+    """``{experiment: published results to start from}`` for ``seed_from``: one experiment's
+    folder or results file, or with ``every`` (experiment=all) a folder of them named by
+    experiment (e.g. ``artifacts/paper_eval``). ``experiments``: those that evaluate (an
+    experiment that trains has no pairs). A missing file is refused before any work."""
+    if not seed_from:
+        return {}
+    if not experiments:
+        raise ValueError(
+            f"seed_from={seed_from}: experiment=identification trains, it has no pairs"
+        )
+    seeds = {n: Path(seed_from) / n if every else Path(seed_from) for n in experiments}
+    for name, path in seeds.items():
+        if not (path / RESULTS if path.is_dir() else path).is_file():
+            raise FileNotFoundError(f"seed_from={seed_from}: no {RESULTS} for {name} at {path}")
+    return seeds
