@@ -37,8 +37,8 @@ PAPER_NOTE = (
 )
 
 
-def _num(value: Any) -> str:
-    return "-" if value is None or not math.isfinite(value) else f"{value:.2e}"
+def _num(value: Any, fmt: str = ".2e") -> str:
+    return "-" if value is None or not math.isfinite(value) else format(value, fmt)
 
 
 def _is_encoders(data: Mapping) -> bool:
@@ -115,8 +115,10 @@ def body_lines(variants: Mapping[str, Any]) -> list[str]:
     for name, e in variants.items():
         if e.get("body_errors"):
             c = body_columns(e["body_errors"])
-            widths = [_fixed(c[f"width_{s}_{k}"]) for k in CLASSES[:2] for s in ("rmse", "bias")]
-            rows.append([name, *widths, _fixed(c["mass_rmse_kg"])])
+            widths = [
+                _num(c[f"width_{s}_{k}"], ".3f") for k in CLASSES[:2] for s in ("rmse", "bias")
+            ]
+            rows.append([name, *widths, _num(c["mass_rmse_kg"], ".3f")])
     if not rows:
         return []
     head = ["variant", "width RMSE, reaching", "width bias, reaching", "width RMSE, unreached",
@@ -132,10 +134,6 @@ def body_lines(variants: Mapping[str, Any]) -> list[str]:
         "",
         *markdown_table(head, rows),
     ]
-
-
-def _fixed(value: float | None) -> str:
-    return "-" if value is None or not math.isfinite(value) else f"{value:.3f}"
 
 
 def plot_sweep(data: dict, path: str | os.PathLike) -> Path:

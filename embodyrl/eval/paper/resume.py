@@ -122,6 +122,11 @@ def saved_pairs(
     return kept, others, rerun
 
 
+def _results_file(path: Path) -> Path:
+    """An experiment folder's results file, or ``path`` itself when it names a file."""
+    return path / RESULTS if path.is_dir() else path
+
+
 def seed_partial(partial: str | Path, published: str | Path) -> Path | None:
     """Start the partial results ``partial`` from a published experiment (its folder or its
     ``results.json``): its pairs become the saved pairs that the run keeps where their files
@@ -134,8 +139,7 @@ def seed_partial(partial: str | Path, published: str | Path) -> Path | None:
         FileNotFoundError: no results file at ``published``.
         ValueError: the file is not an evaluation experiment's results (the message says why).
     """
-    src = Path(published)
-    src = src / RESULTS if src.is_dir() else src
+    src = _results_file(Path(published))
     if not src.is_file():
         raise FileNotFoundError(f"seed_from={published}: {src} not found")
     doc = json.loads(src.read_text())
@@ -170,6 +174,6 @@ def seed_sources(seed_from: str | None, experiments: list[str], every: bool) -> 
         )
     seeds = {n: Path(seed_from) / n if every else Path(seed_from) for n in experiments}
     for name, path in seeds.items():
-        if not (path / RESULTS if path.is_dir() else path).is_file():
+        if not _results_file(path).is_file():
             raise FileNotFoundError(f"seed_from={seed_from}: no {RESULTS} for {name} at {path}")
     return seeds
