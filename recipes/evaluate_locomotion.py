@@ -42,10 +42,17 @@ from embodyrl.eval.conditions import (
     evaluate_conditions,
     record_condition_videos,
 )
-from embodyrl.eval.descriptions import ADAPTIVE, LABELS, description_name
+from embodyrl.eval.descriptions import (
+    ADAPTIVE,
+    IMPLICIT,
+    LABELS,
+    TRUE,
+    description_name,
+    policy_descriptions,
+)
 from embodyrl.eval.estimates import load_adaptive_probe
 from embodyrl.eval.metrics import FailureRule
-from embodyrl.eval.shipped import card_defaults
+from embodyrl.eval.shipped import card_defaults, given_keys
 from embodyrl.inference import checkpoint_digests
 from embodyrl.io import file_md5, file_sha256
 from embodyrl.modules.loading import load_policy
@@ -77,7 +84,8 @@ def _headline(condition: str, description: str, s: dict) -> str:
 @hydra.main(config_path="../configs", config_name="evaluate_locomotion", version_base="1.3")
 def main(cfg: DictConfig) -> None:
     # checkpoint=base_policy: the shipped file, with its card's conditions and criteria
-    cfg = OmegaConf.create(card_defaults(to_plain(cfg), HydraConfig.get().overrides.task))
+    overrides = HydraConfig.get().overrides.task
+    cfg = OmegaConf.create(card_defaults(to_plain(cfg), overrides))
     policy, state = load_policy(cfg.checkpoint)
     env_cfg = state["config"].get("env")
     band = None if cfg.band is None else dataclass_from_dict(EvaluationBand, cfg.band, "band")
@@ -89,8 +97,14 @@ def main(cfg: DictConfig) -> None:
     criteria = named_criteria(to_plain(cfg.criteria))  # criteria=<set>: that set's criteria
     check_criteria_spec(criteria)
     check_output_dir("export_dir", cfg.export_dir)
-    descriptions = [description_name(d) for d in to_plain(cfg.descriptions)]
+    descriptions = policy_descriptions(  # an implicit policy: its one row
+        policy,
+        [description_name(d) for d in to_plain(cfg.descriptions)],
+        "descriptions" in given_keys(overrides),
+    )
     adaptive = None
+    if cfg.adapter and IMPLICIT in descriptions:
+        raise ValueError(f"adapter={cfg.adapter!r}: an implicit policy takes no adapter")
     if cfg.adapter:
         adaptive, states = load_adaptive_probe(
             cfg.checkpoint, cfg.adapter, env_cfg, body=cfg.adapter_body
@@ -143,7 +157,7 @@ def main(cfg: DictConfig) -> None:
         adaptive=adaptive,
     )
     protocol["episode_s"] = next(iter(next(iter(results.values())).values()))["episode_s"]
-    verdicts = check_criteria(results, criteria)
+    verdicts = check_criteria(results, criteria, IMPLICIT if IMPLICIT in descriptions else TRUE)
     print("\n".join(comparison_table(results)))
     print("\n".join(estimate_table(results)))
     print("\n".join(criteria_lines(verdicts)))

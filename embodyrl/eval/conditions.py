@@ -176,14 +176,14 @@ def parse_rule(where: str, rule: Any) -> tuple[str, float]:
 
 def check_criteria(
     results: Mapping[str, Mapping[str, Mapping[str, Any]]],
-    criteria: Mapping[str, Mapping[str, Any]],
+    criteria: Mapping[str, Mapping[str, Any]] | None,
     description: str = TRUE,
 ) -> dict[str, dict[str, Any]]:
     """``"condition/metric" -> {value, op, threshold, passed}`` for every criterion whose
     condition was evaluated with ``description``. A metric that is not in the results, or is
     undefined (None), raises / fails rather than passing silently."""
     verdicts = {}
-    for cond, rules in criteria.items():
+    for cond, rules in (criteria or {}).items():
         summary = results.get(cond, {}).get(description)
         if summary is None:
             continue

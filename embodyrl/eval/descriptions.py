@@ -5,7 +5,8 @@ condition's (``description=true|nominal|adaptable|<condition>``).
 baseline (the base policy told it is the intact Go2); ``adaptable`` the truth in the columns an
 explicit adapter estimates and the canonical Go2's in the rest (PD gains, structure): the
 Oracle an explicit adapter can reach; a condition name gives every trial that condition's
-description (its embodiment on the nominal robot, without the band's draws).
+description (its embodiment on the nominal robot, without the band's draws). An implicit
+policy reads no description: it has one row, ``implicit`` (:func:`policy_descriptions`).
 """
 
 from __future__ import annotations
@@ -21,17 +22,21 @@ from embodyrl.modules.description_source import (
     description_source_of,
     nominal_description_source,
 )
+from embodyrl.modules.implicit import is_implicit
 from embodyrl.tasks.condition_env import make_condition_env
 from embodyrl.tasks.conditions import resolve_conditions
 
 TRUE, NOMINAL, ADAPTABLE = "true", "nominal", "adaptable"
 ADAPTIVE = "adaptive"
 """The adaptive policy's row (:mod:`embodyrl.eval.estimates`): its own estimate, no source."""
+IMPLICIT = "implicit"
+"""An implicit policy's only row: it reads its history window and no description."""
 LABELS = {
     TRUE: "Oracle",
     NOMINAL: "No Adaptation",
     ADAPTABLE: "Oracle (adapter's columns)",
     ADAPTIVE: "Adaptive",
+    IMPLICIT: "Implicit",
 }
 
 
@@ -49,7 +54,7 @@ def probe_policy(
 ) -> TensorDictModuleBase:
     """``policy`` fed the chosen description (see the module docstring)."""
     name = description_name(description)
-    if name == TRUE:
+    if name in (TRUE, IMPLICIT):
         return policy
     if name == NOMINAL:
         source = nominal_description_source()
@@ -69,4 +74,35 @@ def probe_policy(
     return TensorDictSequential(source, policy)
 
 
-__all__ = ["ADAPTABLE", "ADAPTIVE", "LABELS", "NOMINAL", "TRUE", "description_name", "probe_policy"]
+def policy_descriptions(
+    policy: TensorDictModuleBase, descriptions: list[str], given: bool
+) -> list[str]:
+    """The rows ``policy`` is evaluated on. An implicit policy reads no description, so it has
+    one row, ``implicit`` (its default; ``given``, the user's ``descriptions`` must be exactly
+    that); a policy that reads one may not ask for the ``implicit`` row."""
+    if not is_implicit(policy):
+        if IMPLICIT in descriptions:
+            raise ValueError(
+                f"descriptions={descriptions}: {IMPLICIT!r} is an implicit policy's row, and this "
+                "policy reads a description: use true, nominal, adaptable or a condition name"
+            )
+        return descriptions
+    if given and descriptions != [IMPLICIT]:
+        raise ValueError(
+            f"descriptions={descriptions}: an implicit policy reads no description, so it has "
+            f"one row: descriptions=[{IMPLICIT}] (the default for it)"
+        )
+    return [IMPLICIT]
+
+
+__all__ = [
+    "ADAPTABLE",
+    "ADAPTIVE",
+    "IMPLICIT",
+    "LABELS",
+    "NOMINAL",
+    "TRUE",
+    "description_name",
+    "policy_descriptions",
+    "probe_policy",
+]

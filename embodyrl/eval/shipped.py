@@ -18,13 +18,13 @@ from embodyrl.tasks.conditions import CONDITIONS_DIR
 from embodyrl.tasks.criteria import set_criteria
 from embodyrl.zoo import MODELS, model_path
 
-__all__ = ["card_defaults"]
+__all__ = ["card_defaults", "given_keys"]
 
 #: Evaluation keys a card's condition set fills when the command line leaves them alone.
 CARD_KEYS = ("eval_conditions", "descriptions", "criteria")
 
 
-def _given(overrides: Sequence[str]) -> set[str]:
+def given_keys(overrides: Sequence[str]) -> set[str]:
     """The top-level keys a list of Hydra overrides sets (``~criteria``, ``+criteria=``...)."""
     return {o.lstrip("+~").split("=", 1)[0].split(".", 1)[0] for o in overrides}
 
@@ -43,7 +43,7 @@ def card_defaults(cfg: Mapping[str, Any], overrides: Sequence[str]) -> dict[str,
     if not card.is_file():
         return out
     spec = yaml.safe_load(card.read_text()) or {}
-    given = _given(overrides)
+    given = given_keys(overrides)
     if "eval_conditions" not in given:
         out["eval_conditions"] = [name]
     if "descriptions" not in given and "descriptions" in spec:

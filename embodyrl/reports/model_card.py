@@ -17,6 +17,7 @@ from typing import Any
 import yaml
 
 from embodyrl.checkpoint import load_checkpoint
+from embodyrl.eval.descriptions import IMPLICIT
 from embodyrl.eval.plots import plot_eval_curves, plot_learning_curves
 from embodyrl.inference import convert_checkpoint
 from embodyrl.io import atomic_write
@@ -118,11 +119,18 @@ def evaluation_lines(evaluation: Mapping[str, Any]) -> list[str]:
     estimates = estimate_table(results)
     if estimates:
         estimates = ["", "### The adaptive policy's estimates against the truth", "", *estimates]
+    implicit = any(IMPLICIT in rows for rows in results.values())
+    rows_are = (
+        "Implicit = the implicit policy, which reads its history window and no description (one "
+        "row per condition)."
+        if implicit
+        else "Oracle = the true description; No Adaptation = the canonical Go2's description, on "
+        "the same trials."
+    )
     return [
         protocol_line(evaluation.get("protocol")),
         "",
-        "Oracle = the true description; No Adaptation = the canonical Go2's description, on the "
-        "same trials. Distance: world-frame progress along the commanded direction, achieved / "
+        f"{rows_are} Distance: world-frame progress along the commanded direction, achieved / "
         "commanded. Steps after a failure count as zero everywhere.",
         "",
         *comparison_table(results),
@@ -130,7 +138,7 @@ def evaluation_lines(evaluation: Mapping[str, Any]) -> list[str]:
         *detail_table(results),
         *estimates,
         "",
-        "### Acceptance criteria (true description)",
+        f"### Acceptance criteria ({'the implicit policy' if implicit else 'true description'})",
         "",
         verdict,
         "",

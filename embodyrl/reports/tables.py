@@ -10,7 +10,7 @@ from __future__ import annotations
 from collections.abc import Iterable, Mapping
 from typing import Any
 
-from embodyrl.eval.descriptions import ADAPTABLE, ADAPTIVE, LABELS, NOMINAL, TRUE
+from embodyrl.eval.descriptions import ADAPTABLE, ADAPTIVE, IMPLICIT, LABELS, NOMINAL, TRUE
 from embodyrl.eval.estimates import COLUMNS as ESTIMATED_COLUMNS
 
 Results = Mapping[str, Mapping[str, Mapping[str, Any]]]
@@ -74,7 +74,8 @@ def comparison_table(results: Results, labels: Mapping[str, str] | None = None) 
     (default :data:`~embodyrl.eval.descriptions.LABELS`)."""
     rows = nested(results)
     names = {**LABELS, **(labels or {})}
-    probes = [d for d in (TRUE, ADAPTABLE, NOMINAL, ADAPTIVE) if any(d in r for r in rows.values())]
+    order = (TRUE, ADAPTABLE, NOMINAL, ADAPTIVE, IMPLICIT)
+    probes = [d for d in order if any(d in r for r in rows.values())]
     head = ["condition", "command (vx, vy, yaw)"]
     for d in probes:
         label = names[d]

@@ -70,6 +70,23 @@ def control_dt(env_cfg: Mapping[str, Any] | None) -> float:
     return SIM_DT * dataclass_from_dict(Go2EnvConfig, env_cfg, "env").n_substeps
 
 
+def check_same_trial_clock(
+    env_cfg: Mapping[str, Any] | None, other: Mapping[str, Any] | None, who: str
+) -> None:
+    """Refuse ``other`` (a second model's env config) unless its episodes have the same length
+    and control step as ``env_cfg``'s: models compared on "the same trials" must run them for
+    the same time (a short training episode would end a trial early and count it survived)."""
+    mine = dataclass_from_dict(Go2EnvConfig, env_cfg, "env")
+    theirs = dataclass_from_dict(Go2EnvConfig, other, "env")
+    for key in ("episode_length", "n_substeps"):
+        if getattr(mine, key) != getattr(theirs, key):
+            raise ValueError(
+                f"{who}: its env has {key}={getattr(theirs, key)}, the base policy's "
+                f"{getattr(mine, key)}; every model must run the same trials for the same time "
+                "(evaluate a checkpoint trained with the base policy's episode settings)"
+            )
+
+
 def change_index(condition: Condition, env_cfg: Mapping[str, Any] | None) -> int | None:
     """The 0-based control step that first runs ``condition``'s change (None: no change);
     it must lie inside the episode, after its first step."""
@@ -169,6 +186,7 @@ def make_condition_env(
 
 __all__ = [
     "change_index",
+    "check_same_trial_clock",
     "condition_env_cfg",
     "condition_randomization",
     "condition_schedule",

@@ -185,7 +185,8 @@ def load_library(
     directory: str | Path = CONDITIONS_DIR,
 ) -> tuple[dict[str, Condition], dict[str, list[str]]]:
     """(every condition defined in ``directory``'s YAML files by name, set name -> its
-    condition names)."""
+    condition names). A set may list another set by name: that set's conditions (one step
+    only: the named set lists conditions)."""
     directory = Path(directory)
     files = sorted(directory.glob("*.yaml"))
     if not files:
@@ -205,9 +206,15 @@ def load_library(
                         f"{path}: condition {cond.name!r} is defined twice, differently"
                     )
                 defined[cond.name] = cond
+    def names_of(entries: list[Any]) -> list[str]:
+        return [e if isinstance(e, str) else e["name"] for e in entries]
+
     sets = {}
     for set_name, entries in listed.items():
-        names = [e if isinstance(e, str) else e["name"] for e in entries]
+        names = []
+        for name in names_of(entries):  # another set's name: its conditions (one step only)
+            inner = name not in defined and name != set_name and name in listed
+            names += names_of(listed[name]) if inner else [name]
         missing = [n for n in names if n not in defined]
         if missing:
             raise ValueError(f"set {set_name!r} names undefined conditions {missing}")

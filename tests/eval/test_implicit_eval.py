@@ -1,33 +1,21 @@
 """The paper evaluation runs the implicit model from ``implicit: <checkpoint>`` in its own
 env (its history window), reports it as not trained without one, and refuses a checkpoint
-that is not an implicit policy."""
+that is not an implicit policy or whose episodes differ from the base policy's."""
 
 from __future__ import annotations
 
 import pytest
 import yaml
 
-from embodyrl.checkpoint import save_checkpoint
 from embodyrl.eval.paper.config import experiment_config
 from embodyrl.eval.paper.run import make_setup, run_experiment
-from embodyrl.modules.implicit import ImplicitConfig, make_implicit_actor
-from embodyrl.modules.urma import URMAConfig
 from embodyrl.paths import config_dir
-from embodyrl.zoo import load_policy
-
-WINDOW = 4
+from tests.eval.conftest import IMPLICIT_WINDOW
 
 
 @pytest.fixture
-def implicit_file(tmp_path):
-    """A tiny untrained implicit policy, in the base policy's env plus a history window."""
-    env = {**load_policy("base_policy")[1]["config"]["env"], "history_window": WINDOW}
-    model = {"latent_dim": 8, "mask_dim": 4, "core_sizes": [16], "decoder_hidden": 8}
-    actor = make_implicit_actor(URMAConfig(**model), ImplicitConfig(WINDOW, hidden_sizes=(8,)))
-    config = {"model": model, "implicit": {"hidden_sizes": [8]}, "env": env}
-    return save_checkpoint(
-        tmp_path / "implicit.pt", {"actor": actor.state_dict(), "config": config}
-    )
+def implicit_file(tmp_path, make_implicit):
+    return make_implicit(tmp_path / "implicit.pt")
 
 
 def hardware(**extra):
@@ -40,7 +28,7 @@ def test_implicit_runs_from_its_checkpoint_in_its_own_env(implicit_file, tmp_pat
     cfg = hardware(implicit=str(implicit_file))
     setup = make_setup(cfg)
     assert setup.sources["implicit"] == str(implicit_file)
-    assert setup.env_cfg_of("implicit")["history_window"] == WINDOW
+    assert setup.env_cfg_of("implicit")["history_window"] == IMPLICIT_WINDOW
     assert "history_window" not in (setup.env_cfg_of("no_adaptation") or {})
     results = run_experiment(setup, tmp_path / "out", {"experiment": "hardware"}, lambda _: None)
     for rows in results.values():
@@ -59,3 +47,10 @@ def test_a_checkpoint_that_is_not_implicit_is_refused():
         make_setup(hardware(implicit="base_policy"))
     with pytest.raises(ValueError, match="experiment.implicit=''"):
         hardware(implicit="")
+
+
+def test_an_implicit_policy_with_other_episodes_is_refused(tmp_path, make_implicit):
+    """Trained with 20-step episodes, it would end every trial after 0.4 s and count it survived."""
+    short = make_implicit(tmp_path / "short.pt", episode_length=20)
+    with pytest.raises(ValueError, match="episode_length=20, the base policy's 1000"):
+        make_setup(hardware(implicit=str(short)))

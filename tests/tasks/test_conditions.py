@@ -81,3 +81,17 @@ def test_a_library_with_a_dangling_reference_is_rejected(tmp_path):
         load_library(tmp_path)
     with pytest.raises(FileNotFoundError, match="no condition sets"):
         load_library(tmp_path / "empty")
+
+
+def test_a_set_may_list_another_set_one_step_deep(tmp_path):
+    (tmp_path / "a.yaml").write_text(
+        "conditions:\n  - {name: c1, trunk_mass_offset: 1.0, command: {vx: 0.5}}\n  - c2\n"
+        "  - {name: c2, trunk_mass_offset: 2.0, command: {vx: 0.5}}\n"
+    )
+    (tmp_path / "b.yaml").write_text("conditions: [a, {name: c3, command: {vx: 0.5}}]\n")
+    (tmp_path / "c.yaml").write_text("conditions: [b]\n")  # a set of a set of sets: refused
+    with pytest.raises(ValueError, match=r"set 'c' names undefined conditions \['a'\]"):
+        load_library(tmp_path)
+    (tmp_path / "c.yaml").unlink()
+    assert load_library(tmp_path)[1]["b"] == ["c1", "c2", "c2", "c3"]
+    assert [c.name for c in resolve_conditions(["b"], tmp_path)] == ["c1", "c2", "c3"]

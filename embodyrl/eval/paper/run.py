@@ -50,7 +50,11 @@ from embodyrl.modules.implicit import is_implicit
 from embodyrl.modules.loading import load_policy
 from embodyrl.provenance import git_commit
 from embodyrl.tasks.band import EvaluationBand
-from embodyrl.tasks.condition_env import change_index, make_condition_env
+from embodyrl.tasks.condition_env import (
+    change_index,
+    check_same_trial_clock,
+    make_condition_env,
+)
 from embodyrl.tasks.conditions import Change, Condition, parse_condition, resolve_conditions
 from embodyrl.zoo import resolve
 
@@ -133,6 +137,9 @@ def make_setup(cfg: ExperimentConfig) -> Setup:
                 "has implicit: null): use a checkpoint of preset=implicit"
             )
         setup.implicit_env_cfg = implicit_state["config"].get("env")
+        check_same_trial_clock(
+            env_cfg, setup.implicit_env_cfg, f"experiment.implicit={cfg.implicit!r}"
+        )
         sources["implicit"] = str(implicit_file)
     return setup
 
