@@ -18,6 +18,7 @@ __all__ = [
     "body_lines",
     "plot_sweep",
     "ranking_line",
+    "same_protocol",
     "sweep_lines",
 ]
 
@@ -62,8 +63,21 @@ def body_columns(errors: Mapping[str, Any] | None) -> dict[str, float | None]:
     return out
 
 
-def sweep_lines(data: dict) -> list[str]:
-    """The sweep as markdown lines: the table, the protocol and what the numbers are."""
+#: Protocol entries that make two sweeps comparable: same data, policy, seed and budget.
+SHARED = ("dataset", "dataset_card_sha256", "base_policy", "seed", "budget")
+
+
+def same_protocol(data: Mapping, other: Mapping | None) -> bool:
+    """Whether sweep ``data`` ran on ``other``'s data, base policy, seed and budget."""
+    if other is None:
+        return False
+    mine, theirs = data["protocol"], other["protocol"]
+    return all(mine.get(k) == theirs.get(k) for k in SHARED)
+
+
+def sweep_lines(data: dict, after: dict | None = None) -> list[str]:
+    """The sweep as markdown lines: the table, the protocol and what the numbers are; printed
+    below sweep ``after`` with the same protocol, it says so instead of repeating it."""
     variants = data["variants"]
     groups = [g for g in GROUPS if any(f"{g}_norm" in e["val_rmse"] for e in variants.values())]
     paper = _is_encoders(data)
@@ -78,9 +92,13 @@ def sweep_lines(data: dict) -> list[str]:
         row += [_num(rmse.get(f"{g}_norm")) for g in groups]
         row += [str(e["steps"]), f"{e['wall_clock_s'] / 60:.2f}", f"{e['params']:,}", e["stopped"]]
         rows.append(row)
+    lines = markdown_table(head, rows)
+    if same_protocol(data, after):
+        lines += ["", f"Protocol, units and body classes as in the {after['sweep']} table above "
+                  "(the same data, base policy, seed and budget)."]  # fmt: skip
+        return lines + body_lines(variants, intro=False)
     p = data["protocol"]
     counts, budget = p["dataset_counts"], p["budget"]
-    lines = markdown_table(head, rows)
     lines += [
         "",
         f"Same data, seed and budget for every variant: dataset `{p['dataset']}` (card sha256 "
@@ -108,9 +126,10 @@ def ranking_line(variants: Mapping[str, Any]) -> str:
             f"({'the same order' if same else 'a different order'}).")  # fmt: skip
 
 
-def body_lines(variants: Mapping[str, Any]) -> list[str]:
+def body_lines(variants: Mapping[str, Any], intro: bool = True) -> list[str]:
     """The restricted leg's width error where the restriction reaches the gait and where it
-    cannot, and the trunk-mass error, per variant with ``body_errors`` (none: no lines)."""
+    cannot, and the trunk-mass error, per variant with ``body_errors`` (none: no lines);
+    ``intro``: with the paragraph that says what the columns are."""
     rows = []
     for name, e in variants.items():
         if e.get("body_errors"):
@@ -123,7 +142,7 @@ def body_lines(variants: Mapping[str, Any]) -> list[str]:
         return []
     head = ["variant", "width RMSE, reaching", "width bias, reaching", "width RMSE, unreached",
             "width bias, unreached", "trunk mass RMSE (kg)"]  # fmt: skip
-    return [
+    explained = [
         "",
         "Errors by body, on the validation split: the restricted leg's joint-range width "
         "(estimate - truth, range / pi rad, the mean over its three joints) on bodies whose "
@@ -131,9 +150,8 @@ def body_lines(variants: Mapping[str, Any]) -> list[str]:
         "tells them from the intact robot) and on those where it cannot (scale above it and "
         "below 1: the gait never meets the limit, so no estimator sees it), and the trunk-mass "
         "offset's RMSE over every body.",
-        "",
-        *markdown_table(head, rows),
     ]
+    return [*(explained if intro else []), "", *markdown_table(head, rows)]
 
 
 def plot_sweep(data: dict, path: str | os.PathLike) -> Path:

@@ -107,32 +107,30 @@ def abrupt_lines(tables: Mapping[str, Any], paper: Mapping[str, Any]) -> list[st
                 else "-"
             )
             rows.append([cond, LABELS[m], _num(r["alive_at_change"]), _num(after["survival"]),
-                         _ret(after), conv.get("quantity", "-"), settle, mean])  # fmt: skip
-    head = ["condition", "model", "alive at change", "survival after", "return after [95% CI]",
-            "estimate of", "settles in s: median / p90", "mean estimate settles in s"]  # fmt: skip
+                         _ret(after), conv.get("quantity", "-"), settle, mean,
+                         _settling_verdict(conv)])  # fmt: skip
     med, p90 = SETTLE_TARGETS_S
+    head = ["condition", "model", "alive at change", "survival after", "return after [95% CI]",
+            "estimate of", "settles in s: median / p90", "mean estimate settles in s",
+            "settling target"]  # fmt: skip
     note = (
         "Settled: the estimate enters and stays within 20 % of the change until the episode "
-        "ends; an env that never does counts as infinite. The last column applies the same rule "
-        "to the estimate averaged over the trials, as the paper's figure plots it: kinder, since "
-        "per-env noise averages out, and not a target. "
+        "ends; an env that never does counts as infinite. The mean-estimate column applies the "
+        "same rule to the estimate averaged over the trials, as the paper's figure plots it: "
+        "kinder, since per-env noise averages out, and not a target. "
         f"The paper: {paper.get('abrupt', {}).get('claim', 'converges within 0.4 s')}. "
-        f"Targets here: median <= {med} s and p90 <= {p90} s."
+        f"Targets here (the settling target column): median <= {med} s and p90 <= {p90} s."
     )
-    return [note, "", *markdown_table(head, rows), "", *_verdicts(tables),
-            *paired_lines(tables["results"])]  # fmt: skip
+    return [note, "", *markdown_table(head, rows), "", *paired_lines(tables["results"])]
 
 
-def _verdicts(tables: Mapping[str, Any]) -> list[str]:
+def _settling_verdict(conv: Mapping[str, Any]) -> str:
+    """``met`` or ``**missed**`` against :data:`SETTLE_TARGETS_S` (``-``: no estimate)."""
+    if not conv.get("envs"):
+        return "-"
     med, p90 = SETTLE_TARGETS_S
-    lines = []
-    for cond, by_model in tables["results"].items():
-        for m, r in by_model.items():
-            conv = (r or {}).get("convergence")
-            if conv and conv.get("envs"):
-                ok = (conv["median_s"] or math.inf) <= med and (conv["p90_s"] or math.inf) <= p90
-                lines.append(f"- {cond}, {LABELS[m]}: settling target {'met' if ok else 'missed'}")
-    return lines
+    ok = (conv["median_s"] or math.inf) <= med and (conv["p90_s"] or math.inf) <= p90
+    return "met" if ok else "**missed**"
 
 
 def sweeps_lines(tables: Mapping[str, Any], paper: Mapping[str, Any]) -> list[str]:
@@ -157,15 +155,6 @@ def sweeps_lines(tables: Mapping[str, Any], paper: Mapping[str, Any]) -> list[st
                 f"{point['s_rel']:.2f}" if point["s_rel"] is not None else point["status"]
             )  # fmt: skip
         rows.append([cond, _ret(na), _ret(oracle), *cells])
-    means = []
-    for axis, by_model in tables.get("s_rel_means", {}).items():
-        for m, s in by_model.items():
-            if s["capped"] is not None:
-                means.append(f"- {axis}, {LABELS[m]}: mean S_rel {s['capped']:.2f} capped at 1, "
-                             f"{s['uncapped']:.2f} uncapped, over {s['points_with_gap']} of "
-                             f"{s['points']} points with a gap")  # fmt: skip
-            else:
-                means.append(f"- {axis}, {LABELS[m]}: no point with a gap ({s['points']} points)")
     rest = (
         f"No gap beyond noise between the Oracle and No Adaptation (or the Oracle below) at the "
         f"other {len(quiet)} of {len(rows) + len(quiet)} points: {', '.join(quiet)}. Every "
@@ -173,7 +162,31 @@ def sweeps_lines(tables: Mapping[str, Any], paper: Mapping[str, Any]) -> list[st
     )
     claim = paper.get("sweeps", {}).get("claim")
     said = [f"The paper: {claim}.", ""] if claim else []
-    return [*said, *markdown_table(head, rows), "", rest, "", *means, "", *paired_lines(results)]
+    means = _mean_lines(tables.get("s_rel_means", {}))
+    return [*said, *markdown_table(head, rows), "", rest, "", *means, *paired_lines(results)]
+
+
+def _mean_lines(by_axis: Mapping[str, Mapping[str, Any]]) -> list[str]:
+    """Per sweep axis and model: mean S_rel capped at 1 / uncapped, over the points with a gap."""
+    models = list(dict.fromkeys(m for by_model in by_axis.values() for m in by_model))
+    if not models:
+        return []
+    rows = []
+    for axis, by_model in by_axis.items():
+        cells = []
+        for m in models:
+            s = by_model.get(m)
+            cells.append(
+                "-" if s is None else
+                f"no point with a gap ({s['points']} points)" if s["capped"] is None else
+                f"{s['capped']:.2f} / {s['uncapped']:.2f} ({s['points_with_gap']} of {s['points']})"
+            )  # fmt: skip
+        rows.append([axis, *cells])
+    head = [
+        "axis",
+        *(f"{LABELS[m]}: mean S_rel capped / uncapped (points with a gap)" for m in models),
+    ]
+    return [*markdown_table(head, rows), ""]
 
 
 def paired_lines(results: Mapping[str, Any]) -> list[str]:

@@ -116,13 +116,15 @@ def results_page(root: str | Path) -> list[str]:
             "`artifacts/paper_eval/adaptation.json`.",
         )
     lines += paper_experiment_lines(paper)
-    ident = paper / IDENTIFICATION
+    ident, before = paper / IDENTIFICATION, None
     for stem, title in (("encoders", "Encoders on the same data and budget (the paper's "
                                      "Table I)"), ("windows", "History length T")):  # fmt: skip
         if (ident / f"{stem}.json").is_file():
             plot = [f"![{stem}](../artifacts/{PAPER_EVAL}/{IDENTIFICATION}/{stem}.png)"] if (
                 ident / f"{stem}.png").is_file() else []  # fmt: skip
-            lines += _section(title, [*sweep_lines(_read(ident / f"{stem}.json")), "", *plot])
+            data = _read(ident / f"{stem}.json")
+            lines += _section(title, [*sweep_lines(data, after=before), "", *plot])
+            before = data
     if (paper / "identifiability.json").is_file():
         lines += _section(
             "What one step of the policy's own state already names (identifiability)",

@@ -206,6 +206,7 @@ def load_library(
                         f"{path}: condition {cond.name!r} is defined twice, differently"
                     )
                 defined[cond.name] = cond
+
     def names_of(entries: list[Any]) -> list[str]:
         return [e if isinstance(e, str) else e["name"] for e in entries]
 

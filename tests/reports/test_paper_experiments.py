@@ -68,11 +68,11 @@ def test_abrupt_settling_against_the_targets(tmp_path):
     }
     write(tmp_path, "abrupt", {"results": results, "protocol": {}})
     text = "\n".join(paper_experiment_lines(tmp_path))
-    cells = "| 1.00 | 0.75 | 7.0 [6.0, 8.0] | trunk_mass | 0.30 / 0.80 (0 of 4 never) | 0.20 |"
+    cells = (
+        "| 1.00 | 0.75 | 7.0 [6.0, 8.0] | trunk_mass | 0.30 / 0.80 (0 of 4 never) | 0.20 | met |"
+    )
     assert f"| payload | Explicit {cells}" in text
-    assert "0.30 / never (1 of 4 never) | never |" in text
-    assert "- payload, Explicit: settling target met" in text
-    assert "- fr, Explicit: settling target missed" in text
+    assert "0.30 / never (1 of 4 never) | never | **missed** |" in text
 
 
 def test_sweeps_give_s_rel_where_there_is_a_gap_and_paired_verdicts(tmp_path):
@@ -92,5 +92,6 @@ def test_sweeps_give_s_rel_where_there_is_a_gap_and_paired_verdicts(tmp_path):
     assert "| fr_leg_0.1 | 25.0 [24.0, 26.0] | 35.0 [34.0, 36.0] | -0.10 |" in text
     assert "| fr_leg_1 |" not in text  # no gap: named below the table, not a row
     assert "(or the Oracle below) at the other 1 of 2 points: fr_leg_1." in text
-    assert "mean S_rel -0.10 capped at 1, -0.10 uncapped, over 1 of 2 points with a gap" in text
+    assert "| axis | Latent: mean S_rel capped / uncapped (points with a gap) |" in text
+    assert "| fr_leg | -0.10 / -0.10 (1 of 2) |" in text
     assert "Latent below No Adaptation (paired, 95 % over all 2 points): fr_leg_0.1" in text
