@@ -10,7 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from embodyrl.data.body_errors import CLASSES, REACHING_SCALE
-from embodyrl.reports.tables import markdown_table
+from embodyrl.reports.tables import markdown_table, number
 
 __all__ = [
     "PAPER_TABLE_I",
@@ -36,10 +36,6 @@ PAPER_NOTE = (
     "The paper does not state its units or normalisation, and its data and budget are far "
     "larger: compare the ranking, not the values."
 )
-
-
-def _num(value: Any, fmt: str = ".2e") -> str:
-    return "-" if value is None or not math.isfinite(value) else format(value, fmt)
 
 
 def _is_encoders(data: Mapping) -> bool:
@@ -87,9 +83,9 @@ def sweep_lines(data: dict, after: dict | None = None) -> list[str]:
     rows = []
     for name, e in variants.items():
         rmse, enc = e["val_rmse"], e["adapter"]["encoder"]
-        row = [name, enc, str(e["adapter"]["window"]), _num(rmse.get("all_norm"))]
-        row += [_num(PAPER_TABLE_I.get(enc))] if paper else []
-        row += [_num(rmse.get(f"{g}_norm")) for g in groups]
+        row = [name, enc, str(e["adapter"]["window"]), number(rmse.get("all_norm"), ".2e", "-")]
+        row += [number(PAPER_TABLE_I.get(enc), ".2e")] if paper else []
+        row += [number(rmse.get(f"{g}_norm"), ".2e", "-") for g in groups]
         row += [str(e["steps"]), f"{e['wall_clock_s'] / 60:.2f}", f"{e['params']:,}", e["stopped"]]
         rows.append(row)
     lines = markdown_table(head, rows)
@@ -135,9 +131,11 @@ def body_lines(variants: Mapping[str, Any], intro: bool = True) -> list[str]:
         if e.get("body_errors"):
             c = body_columns(e["body_errors"])
             widths = [
-                _num(c[f"width_{s}_{k}"], ".3f") for k in CLASSES[:2] for s in ("rmse", "bias")
+                number(c[f"width_{s}_{k}"], ".3f", "-")
+                for k in CLASSES[:2]
+                for s in ("rmse", "bias")
             ]
-            rows.append([name, *widths, _num(c["mass_rmse_kg"], ".3f")])
+            rows.append([name, *widths, number(c["mass_rmse_kg"], ".3f", "-")])
     if not rows:
         return []
     head = ["variant", "width RMSE, reaching", "width bias, reaching", "width RMSE, unreached",

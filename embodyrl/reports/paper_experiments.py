@@ -17,7 +17,7 @@ from typing import Any
 from embodyrl.eval.convergence import mean_trace_settling
 from embodyrl.eval.paired import BELOW, paired_against
 from embodyrl.eval.paper.config import LABELS
-from embodyrl.reports.tables import markdown_table
+from embodyrl.reports.tables import markdown_table, number
 
 EXPERIMENTS = ("hardware", "abrupt", "sweeps", "gaits")
 #: The paper's convergence claim and the targets this project set from it (median, p90).
@@ -25,9 +25,7 @@ SETTLE_TARGETS_S = (0.4, 1.0)
 
 
 def _num(v: Any, fmt: str = ".2f") -> str:
-    if v is None:
-        return "-"
-    return "never" if isinstance(v, float) and math.isinf(v) else format(v, fmt)
+    return number(v, fmt, infinite="never")  # an infinite time: never settled
 
 
 def _measured(row: Mapping[str, Any] | None) -> bool:

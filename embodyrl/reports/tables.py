@@ -7,6 +7,7 @@ description only.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable, Mapping
 from typing import Any
 
@@ -31,8 +32,13 @@ def markdown_table(head: list[str], rows: Iterable[list[str]]) -> list[str]:
     return lines + ["| " + " | ".join(cells) + " |" for cells in rows]
 
 
-def _num(value: Any, fmt: str = ".2f") -> str:
-    return "-" if value is None else format(value, fmt)
+def number(value: Any, fmt: str = ".2f", infinite: str = "inf") -> str:
+    """``value`` as ``fmt``; ``-`` for None or NaN (undefined), ``infinite`` for +-inf."""
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return "-"
+    if isinstance(value, float) and math.isinf(value):
+        return infinite
+    return format(value, fmt)
 
 
 def survival_cell(s: Mapping[str, Any]) -> str:
@@ -40,7 +46,7 @@ def survival_cell(s: Mapping[str, Any]) -> str:
     if "survival" not in s:
         return "-"
     if "survival_ci_low" not in s:
-        return _num(s["survival"])
+        return number(s["survival"])
     return (
         f"{s['survival']:.2f} [{s['survival_ci_low']:.2f}, {s['survival_ci_high']:.2f}] "
         f"(n={s['trials']})"
@@ -55,7 +61,7 @@ def _distance_cell(s: Mapping[str, Any]) -> str:
 
 def _return_cell(s: Mapping[str, Any]) -> str:
     if "return_ci_low" not in s:
-        return _num(s.get("return"), ".1f")
+        return number(s.get("return"), ".1f")
     return f"{s['return']:.1f} ± {(s['return_ci_high'] - s['return_ci_low']) / 2:.1f}"
 
 
@@ -112,7 +118,7 @@ def detail_table(results: Results) -> list[str]:
     episode, zero after a failure) and the joint-speed distribution."""
     head = ["condition", "description", *(title for _, title, _ in _DETAIL)]
     body = [
-        [cond, LABELS.get(desc, desc), *(_num(s.get(key), fmt) for key, _, fmt in _DETAIL)]
+        [cond, LABELS.get(desc, desc), *(number(s.get(key), fmt) for key, _, fmt in _DETAIL)]
         for cond, by_desc in nested(results).items()
         for desc, s in by_desc.items()
     ]
@@ -139,7 +145,7 @@ def estimate_table(results: Results) -> list[str]:
         return []
     shown = [e for e in _ESTIMATES if any(e[0] in s for s in rows.values()) or e[0] in _ALWAYS]
     head = ["condition", *(title for _, title, _ in shown)]
-    body = [[c, *(_num(s.get(key), fmt) for key, _, fmt in shown)] for c, s in rows.items()]
+    body = [[c, *(number(s.get(key), fmt) for key, _, fmt in shown)] for c, s in rows.items()]
     return markdown_table(head, body)
 
 
@@ -150,7 +156,7 @@ def criteria_lines(verdicts: Mapping[str, Any]) -> list[str]:
         if isinstance(v, Mapping):
             mark = "PASS" if v["passed"] else "**FAIL**"
             lines.append(
-                f"- {key}: {mark} ({_num(v['value'], '.3f')}; needs {v['op']} {v['threshold']:g})"
+                f"- {key}: {mark} ({number(v['value'], '.3f')}; needs {v['op']} {v['threshold']:g})"
             )
         else:
             lines.append(f"- {key}: {'PASS' if v else '**FAIL**'}")
@@ -166,7 +172,7 @@ def criteria_sentence(verdicts: Mapping[str, Any]) -> str:
         met += passed
         head = key if passed else f"**{key}: FAIL**"
         if isinstance(v, Mapping):
-            head += f" {_num(v['value'], '.3f')} ({v['op']} {v['threshold']:g})"
+            head += f" {number(v['value'], '.3f')} ({v['op']} {v['threshold']:g})"
         parts.append(head)
     return f"Criteria met: {met} of {len(parts)}. " + "; ".join(parts) + "."
 
