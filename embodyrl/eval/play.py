@@ -29,7 +29,14 @@ from embodyrl.eval.adaptive_env import (
     physical_columns,
     trunk_mass_kg,
 )
-from embodyrl.eval.descriptions import LABELS, description_name, probe_policy
+from embodyrl.eval.descriptions import (
+    IMPLICIT,
+    LABELS,
+    TRUE,
+    description_name,
+    policy_descriptions,
+    probe_policy,
+)
 from embodyrl.eval.rollout import base_go2, run_trials
 from embodyrl.eval.video import episode_poses, playback_fps, render_poses
 from embodyrl.keys import BODY_DESCRIPTION, EST_BODY_DESCRIPTION, EST_JOINT_PARAMS
@@ -250,10 +257,18 @@ def play(settings: PlaySettings) -> tuple[Episode, np.ndarray | None, int]:
     else:
         actor, state = load_policy(settings.policy)
         env_cfg = state.get("config", {}).get("env")
+        # an implicit policy reads no description: the default (true) becomes its one row
+        asked = settings.description
+        (description,) = policy_descriptions(actor, [asked], given=asked != TRUE)
         env = make_condition_env(settings.condition, 1, settings.seed, env_cfg)
-        actor = probe_policy(actor, settings.description, env_cfg)
-        label = LABELS.get(settings.description, settings.description)
-        told, extra = f"description: {settings.description} ({label})", {}
+        actor = probe_policy(actor, description, env_cfg)
+        label = LABELS.get(description, description)
+        told = (
+            "its history window (implicit: no description)"
+            if description == IMPLICIT
+            else f"description: {description} ({label})"
+        )
+        extra = {}
     episode = play_episode(env, actor, settings.condition, told, settings.steps, **extra)
     fps = playback_fps(env, settings.every)
     env.close()

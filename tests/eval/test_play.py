@@ -12,6 +12,7 @@ from embodyrl.eval.play import (
     captioned_frames,
     changed_legs,
     check_play_config,
+    play,
     play_episode,
 )
 from embodyrl.tasks.conditions import resolve_conditions
@@ -82,3 +83,12 @@ def test_adaptive_captions_show_the_estimate_beside_the_truth(checkpoints):  # n
     assert first[2].startswith("FR calf range est [") and f"true [{true_lo:+.2f}," in first[2]
     assert first[3].endswith("true 6.9 kg")
     assert [c[-1] for c in ep.captions[:2]] == ["t = 0.00 s", "t = 0.02 s"]
+
+
+def test_an_implicit_policy_plays_on_its_history_and_refuses_a_description(tmp_path, make_implicit):
+    implicit = make_implicit(tmp_path / "implicit.pt")
+    episode, frames, _ = play(check_play_config(settings(tmp_path, policy=str(implicit))))
+    assert episode.captions[0][1] == "its history window (implicit: no description)"
+    assert frames.shape[0] == 5
+    with pytest.raises(ValueError, match="an implicit policy reads no description"):
+        play(check_play_config(settings(tmp_path, policy=str(implicit), description="nominal")))
