@@ -7,7 +7,8 @@ python recipes/play.py policy=runs/.../checkpoints/latest.pt   # any checkpoint 
 python recipes/play.py policy=base_policy viewer=true     # interactive, needs a display
 
 The caption names the condition, the command, what the policy is told (a description or the
-adapter) and, with an explicit adapter, its estimate beside the truth. The body is the
+adapter; an implicit policy is told nothing and reads its history window) and, with an
+explicit adapter, its estimate beside the truth. The body is the
 condition's with everything else nominal; the env is the policy's own training config.
 """
 
