@@ -37,12 +37,12 @@ def _frozen_chain(checkpoint: Path, state: Mapping[str, Any]) -> list[dict[str, 
     chain = json.loads(path.read_text())
     if isinstance(chain, dict):  # {"rebuild", "stages": oldest first} (reports.lineage)
         chain = list(reversed(chain.get("stages", [])))
-    entry = _entry(state)
+    entry = lineage_entry(state)
     first = {k: (chain[0] if chain else {}).get(k) for k in entry}
     return chain if first == entry else None
 
 
-def _entry(state: Mapping[str, Any]) -> dict[str, Any]:
+def lineage_entry(state: Mapping[str, Any]) -> dict[str, Any]:
     """A checkpoint's lineage entry: its run name and ``LINEAGE_COUNTERS``, and ``actor:
     implicit`` for an implicit policy's run (a URMA run's entry has no ``actor``)."""
     c, cfg = state["counters"], state.get("config", {})
@@ -70,7 +70,7 @@ def lineage(
     override = parent
     while True:
         cfg = state.get("config", {})
-        chain.append(_entry(state))
+        chain.append(lineage_entry(state))
         parent = override or state.get("init_from") or cfg.get("init_from")
         override = None  # only the first hop
         if not parent or len(chain) > max_depth:

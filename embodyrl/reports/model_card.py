@@ -300,9 +300,9 @@ def export_run(
     """:func:`export_training`, then write ``eval.json`` (``details``: the keywords of
     :func:`write_evaluation`: notes, videos, protocol) and render ``MODEL_CARD.md``.
     Returns the card's path."""
-    state = export_training(checkpoint, out_dir, lineage_parent)
+    export_training(checkpoint, out_dir, lineage_parent)
     write_evaluation(out_dir, results, verdicts, **details)
-    return render_card(out_dir, state)
+    return render_card(out_dir)  # from the exported policy.pt, not the training checkpoint
 
 
 __all__ = [

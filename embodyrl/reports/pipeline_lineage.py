@@ -1,12 +1,15 @@
-"""The lineage of an adapter that a pipeline built (``python recipes/adapter_sl.py
-pipeline=<name>``, :mod:`embodyrl.training.pipeline`): one entry per stage, from the pipeline's
-state file (the commands as they were run) and each stage's own records (a collection's
-``card.json``, a training run's ``latest.pt``), and the training stages' metrics merged into one
-CSV, oldest first (:func:`embodyrl.reports.lineage.merge_metrics`).
+"""The lineage of a model that a pipeline built (``pipeline=<name>`` of ``recipes/adapter_sl.py``
+or ``recipes/ppo_urma.py``, :mod:`embodyrl.training.pipeline`): one entry per stage, from the
+pipeline's state file (the commands as they were run) and each stage's own records (a
+collection's ``card.json``, an adapter run's ``latest.pt``, a PPO run's
+``checkpoints/latest.pt``), and the training stages' metrics merged into one CSV, oldest first
+(:func:`embodyrl.reports.lineage.merge_metrics`). A PPO pipeline's first stage may start from a
+shipped policy: that policy's frozen lineage comes first.
 """
 
 from __future__ import annotations
 
+import csv
 import json
 from collections.abc import Mapping
 from pathlib import Path
@@ -15,13 +18,20 @@ from typing import Any
 from embodyrl.checkpoint import load_checkpoint
 from embodyrl.data.dataset import CARD
 from embodyrl.provenance import LINEAGE_FILE as LINEAGE
+from embodyrl.provenance import lineage, lineage_entry
 from embodyrl.reports.adapter_card import export_adapter, render_adapter_card
 from embodyrl.reports.lineage import merge_metrics, write_lineage
+from embodyrl.reports.model_card import export_training, render_card
 from embodyrl.training.pipeline import PIPELINE_STATE, pipeline_spec, stage_folder
 
-__all__ = ["export_pipeline_adapter", "pipeline_stages", "write_pipeline_lineage"]
+__all__ = [
+    "export_pipeline_adapter",
+    "export_pipeline_policy",
+    "pipeline_stages",
+    "write_pipeline_lineage",
+]
 
-LATEST, METRICS = "latest.pt", "metrics.csv"
+LATEST, METRICS, CHECKPOINTS = "latest.pt", "metrics.csv", "checkpoints"
 
 
 def _collect_entry(folder: Path) -> dict[str, Any]:
@@ -40,10 +50,18 @@ def _train_entry(folder: Path) -> dict[str, Any]:
     }
 
 
+def _ppo_entry(folder: Path) -> dict[str, Any]:
+    """A PPO stage's lineage entry (as :func:`embodyrl.provenance.lineage` writes one)."""
+    state = load_checkpoint(folder / CHECKPOINTS / LATEST)
+    parent = state.get("init_from") or state.get("config", {}).get("init_from")
+    return {"commits": state.get("commits", []), **lineage_entry(state),
+            **({"init_from": str(parent)} if parent else {})}  # fmt: skip
+
+
 def pipeline_stages(run_dir: str | Path) -> list[dict[str, Any]]:
     """The stages of a finished pipeline run, oldest first: ``stage``, ``folder``, ``command``
-    and ``commits``, with a collection's counts and seconds or a training run's
-    steps, stop reason and seconds.
+    and ``commits``, with a collection's counts and seconds, an adapter run's steps, stop
+    reason and seconds, or a PPO run's lineage entry (run name, counters, ``init_from``).
 
     Raises:
         FileNotFoundError: ``run_dir`` holds no pipeline state, or a stage's records are gone.
@@ -64,8 +82,12 @@ def pipeline_stages(run_dir: str | Path) -> list[dict[str, Any]]:
             records = _collect_entry(folder)
         elif (folder / LATEST).is_file():
             records = _train_entry(folder)
+        elif (folder / CHECKPOINTS / LATEST).is_file():
+            records = _ppo_entry(folder)
         else:
-            raise FileNotFoundError(f"{folder} holds neither {CARD} nor {LATEST}")
+            raise FileNotFoundError(
+                f"{folder} holds neither {CARD}, {LATEST} nor {CHECKPOINTS}/{LATEST}"
+            )
         stages.append({"stage": name, "folder": str(folder), "command": state["commands"][name],
                        **records})  # fmt: skip
     return stages
@@ -93,3 +115,42 @@ def export_pipeline_adapter(
     export_adapter(trained[-1]["folder"], out_dir, notes=notes)
     write_pipeline_lineage(run, out_dir, f"python recipes/adapter_sl.py pipeline={name}")
     return render_adapter_card(out_dir)
+
+
+def _single_stage_csv(folder: Path) -> Path | None:
+    """``folder/metrics.csv`` if it is one stage's (merging a merged CSV again would restart
+    its frames at every stage), else None."""
+    path = folder / METRICS
+    if not path.is_file():
+        return None
+    with open(path, newline="") as f:
+        stages = {row.get("stage_index") for row in csv.DictReader(f)}
+    return path if len(stages) <= 1 else None
+
+
+def export_pipeline_policy(
+    pipeline: str | Mapping[str, Any], out_dir: str | Path
+) -> dict[str, Any]:
+    """Export the policy that a PPO pipeline (its name or spec) built, its last stage's
+    ``checkpoints/latest.pt``, to ``out_dir`` (:func:`embodyrl.reports.model_card.
+    export_training`) with the pipeline's lineage: the rebuild command, each stage's name and
+    command, after the frozen lineage of the policy its first stage started from; the metrics
+    CSV merges the stages' (and that policy's, when it is one stage's). Returns the last
+    stage's checkpoint state. The card is rendered once ``eval.json`` exists."""
+    spec = pipeline_spec(pipeline) if isinstance(pipeline, str) else pipeline
+    name, out = spec["name"], Path(out_dir)
+    run = Path(spec.get("run_dir") or f"runs/pipelines/{name}")
+    stages = pipeline_stages(run)
+    if any("iteration" not in s for s in stages):
+        raise ValueError(f"pipeline {name!r} is not a PPO pipeline: export its adapter instead")
+    last = Path(stages[-1]["folder"]) / CHECKPOINTS / LATEST
+    state = export_training(last, out)
+    first = load_checkpoint(Path(stages[0]["folder"]) / CHECKPOINTS / LATEST)
+    before = list(reversed(lineage(first)))[:-1]  # the ancestors of stage 1, oldest first
+    parent = stages[0].get("init_from")
+    csvs = [p for p in [_single_stage_csv(Path(parent).parent)] if p] if parent else []
+    merge_metrics([*csvs, *(Path(s["folder"]) / METRICS for s in stages)], out / METRICS)
+    write_lineage(out / LINEAGE, f"python recipes/ppo_urma.py pipeline={name}", [*before, *stages])
+    if (out / "eval.json").is_file():
+        render_card(out)
+    return state

@@ -11,7 +11,11 @@ import pytest
 import torch
 
 from embodyrl.checkpoint import load_checkpoint
-from embodyrl.reports.pipeline_lineage import export_pipeline_adapter, pipeline_stages
+from embodyrl.reports.pipeline_lineage import (
+    export_pipeline_adapter,
+    export_pipeline_policy,
+    pipeline_stages,
+)
 from embodyrl.training.pipeline import (
     PIPELINE_STATE,
     default_runners,
@@ -172,3 +176,46 @@ def test_an_unfinished_or_missing_pipeline_is_refused_by_the_lineage(tmp_path):
     (tmp_path / PIPELINE_STATE).write_text(json.dumps(state))
     with pytest.raises(ValueError, match=r"unfinished stages \['train_r1'\]: run it to its end"):
         pipeline_stages(tmp_path)
+
+
+def test_a_ppo_pipeline_exports_with_its_stages_after_its_parents_lineage(tmp_path):
+    spec = {**pipeline_spec("smoke"), "run_dir": str(tmp_path / "p")}
+    last = run_pipeline(spec, progress=lambda _: None)
+    state = export_pipeline_policy(spec, tmp_path / "parent")
+    lineage = json.loads((tmp_path / "parent" / "lineage.json").read_text())
+    commands = json.loads((tmp_path / "p" / PIPELINE_STATE).read_text())["commands"]
+    assert lineage["rebuild"] == "python recipes/ppo_urma.py pipeline=smoke"
+    assert [s["stage"] for s in lineage["stages"]] == ["first", "second", "third"]
+    assert [s["command"] for s in lineage["stages"]] == [commands[n] for n in commands]
+    assert [s["frames"] for s in lineage["stages"]] == [192, 192, 256]
+    assert lineage["stages"][1]["init_from"] == str(
+        tmp_path / "p" / "1_first/checkpoints/latest.pt"
+    )
+    shipped = load_checkpoint(tmp_path / "parent" / "policy.pt")
+    assert "optimizer" not in shipped and state["counters"] == shipped["counters"]
+    assert all(
+        torch.equal(v, load_checkpoint(last)["actor"][k]) for k, v in shipped["actor"].items()
+    )
+    with open(tmp_path / "parent" / "metrics.csv") as f:
+        frames = [(r["stage_index"], float(r["lineage_frames"])) for r in csv.DictReader(f)]
+    assert {s for s, _ in frames} == {"0", "1", "2"} and frames[-1][1] == 192 + 192 + 256
+
+    # a pipeline started from that shipped policy: its lineage comes first, then the stage
+    child = {"name": "child", "run_dir": str(tmp_path / "c"), "stages": [{"name": "only",
+             "overrides": ["preset=smoke", "logging.wandb_mode=disabled", "threads=1",
+                           f"init_from={tmp_path / 'parent' / 'policy.pt'}"]}]}  # fmt: skip
+    run_pipeline(child, progress=lambda _: None)
+    export_pipeline_policy(child, tmp_path / "child")
+    stages = json.loads((tmp_path / "child" / "lineage.json").read_text())["stages"]
+    assert [s.get("stage") for s in stages] == ["first", "second", "third", "only"]
+    with open(tmp_path / "child" / "metrics.csv") as f:  # the parent's CSV is merged: not again
+        assert {r["stage_index"] for r in csv.DictReader(f)} == {"0"}
+
+
+def test_an_adapter_pipeline_is_not_exported_as_a_policy(tmp_path):
+    state = {"stages": ["c"], "done": ["c"], "commands": {"c": "python recipes/collect.py"}}
+    (tmp_path / "c" / "1_c").mkdir(parents=True)
+    (tmp_path / "c" / "1_c" / "card.json").write_text(json.dumps({"counts": {}}))
+    (tmp_path / "c" / PIPELINE_STATE).write_text(json.dumps(state))
+    with pytest.raises(ValueError, match="'x' is not a PPO pipeline"):
+        export_pipeline_policy({"name": "x", "run_dir": str(tmp_path / "c")}, tmp_path / "out")
