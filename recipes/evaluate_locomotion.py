@@ -8,6 +8,8 @@ python recipes/evaluate_locomotion.py checkpoint=... descriptions=[true,nominal,
     'eval_conditions=[{name: rl_locked, joint_limit_scale: {RL: 0.0}, command: {vx: 0.4}}]'
 python recipes/evaluate_locomotion.py checkpoint=<policy> adapter=<adapter>/best.pt \
     eval_conditions=[hardware]       # + the adaptive policy's row and its estimate errors
+python recipes/evaluate_locomotion.py checkpoint=<implicit policy> \
+    eval_conditions=[implicit_policy] criteria=implicit_policy   # one row: it reads no description
 python recipes/evaluate_locomotion.py checkpoint=<policy> adapter=<adapter>/best.pt \
     descriptions=[]                  # the adaptive row only (Oracle/No Adaptation measured
                                      # before on the same seed and trials; see
