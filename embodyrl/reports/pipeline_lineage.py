@@ -20,7 +20,7 @@ from embodyrl.data.dataset import CARD
 from embodyrl.provenance import LINEAGE_FILE as LINEAGE
 from embodyrl.provenance import lineage, lineage_entry
 from embodyrl.reports.adapter_card import export_adapter, render_adapter_card
-from embodyrl.reports.lineage import merge_metrics, write_lineage
+from embodyrl.reports.lineage import merge_metrics, plot_lineage, write_lineage
 from embodyrl.reports.model_card import export_training, render_card
 from embodyrl.training.pipeline import PIPELINE_STATE, pipeline_spec, stage_folder
 
@@ -32,6 +32,7 @@ __all__ = [
 ]
 
 LATEST, METRICS, CHECKPOINTS = "latest.pt", "metrics.csv", "checkpoints"
+CURVE = "learning_curve.png"  # the card's whole-lineage learning curve
 
 
 def _collect_entry(folder: Path) -> dict[str, Any]:
@@ -135,7 +136,8 @@ def export_pipeline_policy(
     ``checkpoints/latest.pt``, to ``out_dir`` (:func:`embodyrl.reports.model_card.
     export_training`) with the pipeline's lineage: the rebuild command, each stage's name and
     command, after the frozen lineage of the policy its first stage started from; the metrics
-    CSV merges the stages' (and that policy's, when it is one stage's). Returns the last
+    CSV merges the stages' (and that policy's, when it is one stage's), plotted as the learning
+    curve against the frames and wall-clock of the whole lineage. Returns the last
     stage's checkpoint state. The card is rendered once ``eval.json`` exists."""
     spec = pipeline_spec(pipeline) if isinstance(pipeline, str) else pipeline
     name, out = spec["name"], Path(out_dir)
@@ -150,6 +152,7 @@ def export_pipeline_policy(
     parent = stages[0].get("init_from")
     csvs = [p for p in [_single_stage_csv(Path(parent).parent)] if p] if parent else []
     merge_metrics([*csvs, *(Path(s["folder"]) / METRICS for s in stages)], out / METRICS)
+    plot_lineage(out / METRICS, out / CURVE, title=f"{out.name}: pipeline={name}")
     write_lineage(out / LINEAGE, f"python recipes/ppo_urma.py pipeline={name}", [*before, *stages])
     if (out / "eval.json").is_file():
         render_card(out)
