@@ -1,5 +1,5 @@
 # The shipped base policy's card (artifacts/base_policy): the conditions it is evaluated on and
-# the twelve criteria it meets (issue 11). One short command checks them again:
+# the twelve criteria it meets. One short command checks them again:
 #   python recipes/evaluate_locomotion.py checkpoint=base_policy
 conditions:
   - nominal_forward

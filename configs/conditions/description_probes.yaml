@@ -1,4 +1,4 @@
-# Issue 11's hard conditions, on which the description must matter (Oracle against No
+# The hard conditions, on which the description must matter (Oracle against No
 # Adaptation): FR leg 0.1, each single leg locked, FR leg 0.3 with +5 kg, and +7 kg, all walking
 # forward at 0.5 m/s.
 conditions:

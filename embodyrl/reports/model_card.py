@@ -115,7 +115,12 @@ def evaluation_lines(evaluation: Mapping[str, Any]) -> list[str]:
         else f"Meets all {len(verdicts)} criteria."
     )
     command = (evaluation.get("protocol") or {}).get("command")
-    reproduce = ["", "Reproduce:", "", f"```\n{command}\n```"] if command else []
+    reproduce = (
+        ["", "The command that measured it, as it was run (its paths as they were then):", "",
+         f"```\n{command}\n```"]
+        if command
+        else []
+    )  # fmt: skip
     estimates = estimate_table(results)
     if estimates:
         estimates = ["", "### The adaptive policy's estimates against the truth", "", *estimates]

@@ -54,7 +54,7 @@ MODELS: dict[str, ZooEntry] = {
     "base_policy": ZooEntry(
         "base_policy", "policy.pt", "policy",
         "3cf807ebe14d6f5d9d622bce07de7cf57455228faddbb2dc38509d8beae97269",
-        "URMA + PPO under embodiment randomisation, told its body (run 6)",
+        "URMA + PPO under embodiment randomisation, told its body",
     ),
     "adapter_explicit": ZooEntry(
         "adapter_explicit", "adapter.pt", "adapter",
