@@ -56,6 +56,8 @@ def test_lineage_survives_resume_and_reaches_the_model_card(tmp_path):
     assert "## Lineage" in text and str(parent_ckpt) in text
     assert "trained at commit" in text and "exported at commit" in text
     assert "From scratch: 512 frames" in text and "1 resumes" in text
+    assert "an inference checkpoint" in text  # the file it wrote, not the training checkpoint
+    assert f"converted from `{child_ckpt}`" in text
     for name in ("policy.pt", "metrics.csv", "learning_curve.png"):
         assert (tmp_path / "export" / name).is_file()
     assert json.loads((tmp_path / "export" / "eval.json").read_text())["results"] == results
