@@ -42,6 +42,11 @@ def _frozen_chain(checkpoint: Path, state: Mapping[str, Any]) -> list[dict[str, 
     return chain if first == entry else None
 
 
+def parent_of(state: Mapping[str, Any]) -> str | None:
+    """The checkpoint a run started from (``init_from``, saved or in its config), or None."""
+    return state.get("init_from") or state.get("config", {}).get("init_from")
+
+
 def lineage_entry(state: Mapping[str, Any]) -> dict[str, Any]:
     """A checkpoint's lineage entry: its run name and ``LINEAGE_COUNTERS``, and ``actor:
     implicit`` for an implicit policy's run (a URMA run's entry has no ``actor``)."""
@@ -69,9 +74,8 @@ def lineage(
     chain: list[dict[str, Any]] = []
     override = parent
     while True:
-        cfg = state.get("config", {})
         chain.append(lineage_entry(state))
-        parent = override or state.get("init_from") or cfg.get("init_from")
+        parent = override or parent_of(state)
         override = None  # only the first hop
         if not parent or len(chain) > max_depth:
             return chain

@@ -18,7 +18,7 @@ from typing import Any
 from embodyrl.checkpoint import load_checkpoint
 from embodyrl.data.dataset import CARD
 from embodyrl.provenance import LINEAGE_FILE as LINEAGE
-from embodyrl.provenance import lineage, lineage_entry
+from embodyrl.provenance import lineage, lineage_entry, parent_of
 from embodyrl.reports.adapter_card import export_adapter, render_adapter_card
 from embodyrl.reports.lineage import merge_metrics, plot_lineage, write_lineage
 from embodyrl.reports.model_card import export_training, render_card
@@ -54,7 +54,7 @@ def _train_entry(folder: Path) -> dict[str, Any]:
 def _ppo_entry(folder: Path) -> dict[str, Any]:
     """A PPO stage's lineage entry (as :func:`embodyrl.provenance.lineage` writes one)."""
     state = load_checkpoint(folder / CHECKPOINTS / LATEST)
-    parent = state.get("init_from") or state.get("config", {}).get("init_from")
+    parent = parent_of(state)
     return {"commits": state.get("commits", []), **lineage_entry(state),
             **({"init_from": str(parent)} if parent else {})}  # fmt: skip
 
