@@ -38,15 +38,20 @@ from torchrl.checkpoint import CheckpointError
 from embodyrl.io import atomic_write, remove_stale_temps
 
 __all__ = [
+    "BEST",
+    "CHECKPOINTS",
+    "LATEST",
     "CheckpointError",
     "CheckpointManager",
     "load_checkpoint",
+    "run_latest",
     "save_checkpoint",
     "state_sha256",
 ]
 
 _CKPT_RE = re.compile(r"^ckpt_(\d+)\.pt$")
-LATEST = "latest.pt"
+LATEST, BEST = "latest.pt", "best.pt"  # the newest checkpoint; an adapter run's best one
+CHECKPOINTS = "checkpoints"  # a PPO run's checkpoint folder, under its run folder
 DIGEST = "content_sha256"
 
 
@@ -152,6 +157,11 @@ def load_checkpoint(
                 "another checkpoint, or load it anyway with verify=False"
             )
     return state
+
+
+def run_latest(run_dir: str | os.PathLike) -> Path:
+    """A PPO run folder's newest checkpoint: ``<run_dir>/checkpoints/latest.pt``."""
+    return Path(run_dir) / CHECKPOINTS / LATEST
 
 
 def _first_line(error: BaseException) -> str:

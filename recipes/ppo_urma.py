@@ -24,7 +24,7 @@ import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
-from embodyrl.checkpoint import load_checkpoint
+from embodyrl.checkpoint import LATEST, load_checkpoint
 from embodyrl.config_utils import to_plain
 from embodyrl.eval.checks import check_condition_envs
 from embodyrl.eval.conditions import DEFAULT_BAND
@@ -92,13 +92,13 @@ def main(cfg: DictConfig) -> None:
         try:
             metrics = trainer.train()
         finally:
-            latest = trainer.checkpoints.dir / "latest.pt"
+            latest = trainer.checkpoints.dir / LATEST
             if latest.is_file():
                 say(f"resume with: python recipes/ppo_urma.py resume={latest}")
     say(f"run dir: {run_dir}")
     if trainer.stop_reason() is not None:  # a limit ended it: what to run next
         criteria = (cfg["eval"] or {}).get("criteria")
-        latest = trainer.checkpoints.dir / "latest.pt"
+        latest = trainer.checkpoints.dir / LATEST
         reason, stop_at = trainer.stop_reason(), cfg["stop_at_criteria"]
         say(finish_message(latest, reason, trainer.counters, criteria, stop_at))
     for key in sorted(k for k in metrics if k.startswith(("eval/", "train/"))):

@@ -1,5 +1,5 @@
 # @package _global_
-# The base policy of issue 11: the embodiment preset's bodies, retuned so that the policy
+# The base policy: the embodiment preset's bodies, retuned so that the policy
 # stays within the Go2's 15 rad/s hardware limit, sees sensor noise, tracks lateral and yaw
 # commands, and has a reason to read its description. Why each change: docs/base_policy.md.
 # Start it from the committed embodiment policy:

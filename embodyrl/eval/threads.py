@@ -4,9 +4,9 @@ An evaluation alternates simulator steps (MuJoCo's rollout threads, one per core
 and policy calls on a few hundred envs at most. torch's default of one intra-op thread per
 core then only adds OpenMP threads that spin on cores the simulator (or another process)
 holds: at 100 envs one policy call took 215 ms with the default threads against 9.5 ms with
-one thread on a loaded 2-core machine (issue 27; docs/findings.md has the CPU-speed issue's
-measurements). So evaluation runs torch on :data:`EVAL_TORCH_THREADS` thread(s) and gives the
-caller's setting back afterwards.
+one thread on a loaded 2-core machine (docs/findings.md has the CPU-speed measurements). So
+evaluation runs torch on :data:`EVAL_TORCH_THREADS` thread(s) and gives the caller's setting
+back afterwards.
 """
 
 from __future__ import annotations

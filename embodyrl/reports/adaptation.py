@@ -1,5 +1,5 @@
 """Oracle, adapters and No Adaptation on the same trials, and the share of the Oracle - No
-Adaptation gap in return that each adapter closes (issue 12).
+Adaptation gap in return that each adapter closes.
 
 Inputs are ``eval.json`` files of ``recipes/evaluate_locomotion.py``: one *base* evaluation
 holding the ``true`` and ``nominal`` (No Adaptation) rows, optionally an *oracle* evaluation

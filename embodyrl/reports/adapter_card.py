@@ -1,4 +1,4 @@
-"""Export a trained adapter run as an artifact folder with a model card (issue 12).
+"""Export a trained adapter run as an artifact folder with a model card.
 
 :func:`export_adapter` copies a run's ``best.pt`` (as ``adapter.pt``), its ``metrics.csv`` and
 the dataset's ``card.json`` (as ``dataset_card.json``) into a folder and writes

@@ -3,12 +3,20 @@ one row per condition, one column per (feature set, window)."""
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 
-def identifiability_lines(data: dict) -> list[str]:
-    """The protocol line and the accuracy table (held-out trials' mean, 95 % interval)."""
+
+def identifiability_lines(data: dict, names: Mapping[str, str] | None = None) -> list[str]:
+    """The protocol line and the accuracy table (held-out trials' mean, 95 % interval).
+
+    ``names`` (``{md5: shipped model name}``) names the policy probed when its weights are a
+    shipped model's, instead of the path it had when it was probed."""
     p = data["protocol"]
+    md5 = p["checkpoint_md5"]
+    name = (names or {}).get(md5)
+    policy = f"the shipped `{name}`" if name else f"`{p['checkpoint']}`"
     lines = [
-        f"Protocol: `{p['checkpoint']}` (md5 {p['checkpoint_md5'][:12]}) fed the "
+        f"Protocol: {policy} (md5 {md5[:12]}) fed the "
         f"`{p['description']}` description; {p['trials']} trials per body (seed {p['seed']}, "
         f"the evaluation band), steps {p['skip']}-{p['steps']} of each, a window ending every "
         f"{p['stride']} steps; reference body `{p['reference']}`; commit "

@@ -50,7 +50,8 @@ def _protocol(tables: Mapping[str, Any]) -> str:
     pairs = f" (its pairs ran at {', '.join(f'`{c}`' for c in ran)})" if ran else ""
     return (
         f"`{p.get('command', 'python recipes/evaluate.py experiment=' + p.get('experiment', '?'))}`"
-        f" at commit `{_short(str(p.get('commit', '?')))}`{pairs}, {trials} trials per (condition, "
+        f" at commit `{_short(str(p.get('commit', '?')))}`{pairs}, {trials} "
+        f"{'trial' if trials == 1 else 'trials'} per (condition, "
         f"model), seed {cfg.get('seed', 2027)}; every model on the same trials."
     )
 
@@ -202,13 +203,25 @@ def paired_lines(results: Mapping[str, Any]) -> list[str]:
     return lines
 
 
+def gaits_lines(tables: Mapping[str, Any], paper: Mapping[str, Any]) -> list[str]:
+    """What the foot-contact figure shows, and the paper's figure it stands beside."""
+    results = tables["results"]
+    models = {m: None for by_model in results.values() for m in by_model}
+    return [
+        f"Which feet touch the ground over each trial: {' and '.join(LABELS[m] for m in models)} "
+        f"on {', '.join(f'`{c}`' for c in results)}, the same trial for every model. The paper: "
+        "Fig. q3_static_gait (FR 0.3 and +5 kg, Explicit against No Adaptation, where the "
+        "baseline fails). A picture of the gait, not a rate: one trial per pair."
+    ]
+
+
 def paper_experiment_lines(folder: str | Path) -> list[str]:
     """The sections of docs/results.md for the paper's experiments (``##`` headings)."""
     folder = Path(folder)
     paper_path = folder / "paper.json"
     paper = json.loads(paper_path.read_text()) if paper_path.is_file() else {}
     render = {"hardware": hardware_lines, "abrupt": abrupt_lines, "sweeps": sweeps_lines,
-              "gaits": lambda t, p: []}  # fmt: skip
+              "gaits": gaits_lines}  # fmt: skip
     titles = {
         "hardware": "The paper's hardware table, replayed in simulation",
         "abrupt": "Abrupt changes at t = 5 s: identification and recovery",

@@ -15,7 +15,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from embodyrl.checkpoint import load_checkpoint
+from embodyrl.checkpoint import CHECKPOINTS, LATEST, load_checkpoint, run_latest
 from embodyrl.data.dataset import CARD
 from embodyrl.provenance import LINEAGE_FILE as LINEAGE
 from embodyrl.provenance import lineage, lineage_entry, parent_of
@@ -31,7 +31,7 @@ __all__ = [
     "write_pipeline_lineage",
 ]
 
-LATEST, METRICS, CHECKPOINTS = "latest.pt", "metrics.csv", "checkpoints"
+METRICS = "metrics.csv"
 CURVE = "learning_curve.png"  # the card's whole-lineage learning curve
 
 
@@ -53,7 +53,7 @@ def _train_entry(folder: Path) -> dict[str, Any]:
 
 def _ppo_entry(folder: Path) -> dict[str, Any]:
     """A PPO stage's lineage entry (as :func:`embodyrl.provenance.lineage` writes one)."""
-    state = load_checkpoint(folder / CHECKPOINTS / LATEST)
+    state = load_checkpoint(run_latest(folder))
     parent = parent_of(state)
     return {"commits": state.get("commits", []), **lineage_entry(state),
             **({"init_from": str(parent)} if parent else {})}  # fmt: skip
@@ -83,7 +83,7 @@ def pipeline_stages(run_dir: str | Path) -> list[dict[str, Any]]:
             records = _collect_entry(folder)
         elif (folder / LATEST).is_file():
             records = _train_entry(folder)
-        elif (folder / CHECKPOINTS / LATEST).is_file():
+        elif run_latest(folder).is_file():
             records = _ppo_entry(folder)
         else:
             raise FileNotFoundError(
@@ -145,9 +145,9 @@ def export_pipeline_policy(
     stages = pipeline_stages(run)
     if any("iteration" not in s for s in stages):
         raise ValueError(f"pipeline {name!r} is not a PPO pipeline: export its adapter instead")
-    last = Path(stages[-1]["folder"]) / CHECKPOINTS / LATEST
+    last = run_latest(stages[-1]["folder"])
     state = export_training(last, out)
-    first = load_checkpoint(Path(stages[0]["folder"]) / CHECKPOINTS / LATEST)
+    first = load_checkpoint(run_latest(stages[0]["folder"]))
     before = list(reversed(lineage(first)))[:-1]  # the ancestors of stage 1, oldest first
     parent = stages[0].get("init_from")
     csvs = [p for p in [_single_stage_csv(Path(parent).parent)] if p] if parent else []

@@ -14,6 +14,8 @@ from pathlib import Path
 from typing import Any
 
 from embodyrl.eval.descriptions import TRUE
+from embodyrl.inference import checkpoint_digests
+from embodyrl.io import file_md5
 from embodyrl.reports.adaptation import adaptation_lines
 from embodyrl.reports.adapter_sweep import sweep_lines
 from embodyrl.reports.benchmarks import benchmark_lines
@@ -38,6 +40,17 @@ ADAPTER_LABELS = {"adapter_explicit": "explicit", "adapter_latent": "latent"}
 
 def _read(path: Path) -> dict[str, Any]:
     return json.loads(path.read_text())
+
+
+def _shipped_md5s(root: Path) -> dict[str, str]:
+    """``{md5: name}`` of the shipped policies' weights: each inference file's md5 and its
+    training checkpoint's, so a result measured on either is named after the model."""
+    return {
+        md5: name
+        for name, entry in MODELS.items()
+        if entry.kind == "policy" and (root / entry.folder / entry.file).is_file()
+        for md5 in checkpoint_digests(root / entry.folder / entry.file, file_md5)
+    }
 
 
 def _criteria_cell(evaluation: Mapping[str, Any]) -> str:
@@ -128,6 +141,6 @@ def results_page(root: str | Path) -> list[str]:
     if (paper / "identifiability.json").is_file():
         lines += _section(
             "What one step of the policy's own state already names (identifiability)",
-            identifiability_lines(_read(paper / "identifiability.json")),
+            identifiability_lines(_read(paper / "identifiability.json"), _shipped_md5s(root)),
         )
     return lines + benchmark_lines(root / "benchmarks")

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from embodyrl.checkpoint import load_checkpoint
+from embodyrl.checkpoint import LATEST, load_checkpoint
 from embodyrl.config_utils import dataclass_from_dict
 from embodyrl.data.targets import LOSSES
 from embodyrl.training.config import LoggingConfig, _fail, check_int
@@ -31,7 +31,6 @@ __all__ = [
     "resume_config",
 ]
 
-LATEST = "latest.pt"
 LR_SCHEDULES = ("constant", "cosine")
 #: The top-level keys of ``configs/adapter_sl.yaml``.
 TOP_KEYS = ("seed", "run_name", "dataset", "base_policy", "resume", "init_from", "threads",

@@ -29,7 +29,7 @@ import torch
 from torchrl.checkpoint import GlobalRNGState
 from tqdm import tqdm
 
-from embodyrl.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
+from embodyrl.checkpoint import BEST, LATEST, CheckpointError, load_checkpoint, save_checkpoint
 from embodyrl.config_utils import dataclass_from_dict
 from embodyrl.data import dataset_paths, open_dataset
 from embodyrl.data.dataset import BODY_TARGET
@@ -63,7 +63,6 @@ __all__ = [
     "train_adapter",
 ]
 
-LATEST, BEST = "latest.pt", "best.pt"
 VAL_BATCH = 1024  # windows per validation batch (memory only)
 #: ``train`` fields a resumed run takes from the new command (how much longer to go).
 BUDGET = ("max_steps", "max_minutes")

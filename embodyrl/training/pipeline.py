@@ -116,10 +116,10 @@ def stage_folder(run_dir: Path, index: int, name: str) -> Path:
 
 def _output(run_dir: Path, index: int, stage: Stage) -> Path:
     """The file or folder a finished stage hands on."""
+    from embodyrl.checkpoint import BEST, run_latest
+
     d = stage_folder(run_dir, index, stage.name)
-    return {"ppo_urma": d / "checkpoints" / "latest.pt", "collect": d, "adapter_sl": d / "best.pt"}[
-        stage.recipe
-    ]
+    return {"ppo_urma": run_latest(d), "collect": d, "adapter_sl": d / BEST}[stage.recipe]
 
 
 def _inputs(stages: Sequence[Stage], run_dir: Path, stage: Stage, base: str | None) -> list[str]:
@@ -169,11 +169,11 @@ holds); False when it stopped early (a time budget), so the pipeline stops there
 def ppo_runner(make_evaluator: Callable[[dict], Any] | None = None) -> Runner:
     """PPO stages: a new run (``init_from`` the previous stage) or, when the stage folder
     holds a checkpoint, that run resumed with its own config."""
-    from embodyrl.checkpoint import load_checkpoint
+    from embodyrl.checkpoint import load_checkpoint, run_latest
     from embodyrl.training.ppo import PPOTrainer
 
     def run(cfg: dict, stage_dir: Path) -> bool:
-        latest = stage_dir / "checkpoints" / "latest.pt"
+        latest = run_latest(stage_dir)
         if latest.is_file():
             cfg = {**load_checkpoint(latest)["config"], "resume": str(latest), "init_from": None}
         evaluator = make_evaluator(cfg) if make_evaluator is not None else None

@@ -26,7 +26,7 @@ from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 from tqdm import tqdm
 
-from embodyrl.checkpoint import CheckpointError, CheckpointManager, load_checkpoint
+from embodyrl.checkpoint import CHECKPOINTS, CheckpointError, CheckpointManager, load_checkpoint
 from embodyrl.config_utils import dataclass_from_dict, to_plain
 from embodyrl.keys import HISTORY, HISTORY_MASK, NEXT
 from embodyrl.logging import RunLogger
@@ -345,7 +345,7 @@ def _checkpoint_dir(run_dir: Path, keep_last: int, keep_every: int | None) -> Ch
     """The run's checkpoints, after checking that the run folder can be written to."""
     try:
         run_dir.mkdir(parents=True, exist_ok=True)
-        manager = CheckpointManager(run_dir / "checkpoints", keep_last, keep_every)
+        manager = CheckpointManager(run_dir / CHECKPOINTS, keep_last, keep_every)
         for folder in (run_dir, manager.dir):
             tempfile.TemporaryFile(dir=folder).close()  # a read-only folder fails here
         return manager

@@ -23,3 +23,21 @@ def test_table_i_and_the_window_sweep_come_from_the_identification_folder():
         image = f"![{stem}](../artifacts/paper_eval/identification/{stem}.png)"
         assert image in page
         assert (ROOT / "artifacts/paper_eval/identification" / f"{stem}.png").is_file()
+
+
+def test_a_probe_of_shipped_weights_is_named_after_the_model_not_its_old_path():
+    """The identifiability probe ran on the base policy's training checkpoint, at a path that
+    no longer exists; the page names it by the weights' md5, which the shipped file records."""
+    page = "\n".join(results_page(ROOT / "artifacts"))
+    section = page.split("## What one step of the policy's own state already names")[1]
+    protocol = next(line for line in section.splitlines() if line.startswith("Protocol:"))
+    assert protocol.startswith("Protocol: the shipped `base_policy` (md5 81289092a9be)")
+    assert "ppo_urma_embodiment" not in protocol
+
+
+def test_the_gait_section_says_what_its_figure_shows():
+    page = "\n".join(results_page(ROOT / "artifacts"))
+    section = page.split("## Foot-contact timelines")[1].split("\n## ")[0]
+    assert "1 trial per (condition, model)" in section
+    assert "No Adaptation and Explicit on `nominal_forward`, `fr_leg_0.3`" in section
+    assert "\n\n\n" not in section

@@ -2,7 +2,7 @@
 
 Models: ``no_adaptation`` (the base policy told the canonical Go2), ``explicit`` / ``latent``
 (the adaptive policy with that adapter), ``oracle`` (told the truth in the adapter's columns,
-canonical values elsewhere: decision 1 of issue 27, ``descriptions=[adaptable]``),
+canonical values elsewhere, ``descriptions=[adaptable]``; docs/evaluation.md says why),
 ``oracle_all`` (told every true value) and ``implicit`` (the implicit end-to-end policy of
 ``implicit: <zoo name or checkpoint>``, e.g. ``+experiment.implicit=<run>/checkpoints/latest.pt``;
 without one it is reported as not trained). ``size: smoke`` applies the file's ``smoke:``
