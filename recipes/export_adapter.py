@@ -17,12 +17,21 @@ from __future__ import annotations
 
 import argparse
 
+from embodyrl.checkpoint import CheckpointError
 from embodyrl.inference import convert_checkpoint
 from embodyrl.reports.adapter_card import export_adapter, render_adapter_card
 from embodyrl.reports.pipeline_lineage import export_pipeline_adapter
 
 
 def main(argv: list[str] | None = None) -> None:
+    """Parse the command line and export; a bad input ends with one ``error:`` line."""
+    try:
+        _export(argv)
+    except (CheckpointError, FileNotFoundError, ValueError) as e:
+        raise SystemExit(f"error: {e}") from None
+
+
+def _export(argv: list[str] | None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("run", nargs="?", help="adapter run folder (holds best.pt, metrics.csv)")
     parser.add_argument("out", nargs="?", help="artifact folder to write")
@@ -49,10 +58,7 @@ def main(argv: list[str] | None = None) -> None:
         return
     if args.run is None or args.out is None:
         parser.error("give the run folder and the output folder (or --render OUT)")
-    try:
-        print(export_adapter(args.run, args.out, notes=args.notes))
-    except FileNotFoundError as e:
-        raise SystemExit(f"error: {e}") from None
+    print(export_adapter(args.run, args.out, notes=args.notes))
 
 
 if __name__ == "__main__":

@@ -219,3 +219,19 @@ def test_an_adapter_pipeline_is_not_exported_as_a_policy(tmp_path):
     (tmp_path / "c" / PIPELINE_STATE).write_text(json.dumps(state))
     with pytest.raises(ValueError, match="'x' is not a PPO pipeline"):
         export_pipeline_policy({"name": "x", "run_dir": str(tmp_path / "c")}, tmp_path / "out")
+
+
+def test_the_export_recipes_refuse_an_unfinished_pipeline_in_one_line(tmp_path, monkeypatch):
+    from recipes.export_adapter import main as export_adapter_recipe
+    from recipes.export_policy import main as export_policy_recipe
+
+    monkeypatch.chdir(tmp_path)
+    for name, recipe in (("base_policy", export_policy_recipe),
+                         ("adapter_explicit", export_adapter_recipe)):  # fmt: skip
+        run = tmp_path / "runs" / "pipelines" / name
+        run.mkdir(parents=True)
+        (run / PIPELINE_STATE).write_text(json.dumps({"stages": ["a", "b"], "done": ["a"]}))
+        with pytest.raises(SystemExit, match=r"^error: pipeline .* has unfinished stages \['b'\]"):
+            recipe(["--pipeline", name, str(tmp_path / "out")])
+    with pytest.raises(SystemExit, match="^error: .*not a pipeline run folder"):
+        export_policy_recipe(["--pipeline", "implicit", str(tmp_path / "out")])
