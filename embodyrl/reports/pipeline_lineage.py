@@ -17,11 +17,12 @@ from typing import Any
 
 from embodyrl.checkpoint import CHECKPOINTS, LATEST, load_checkpoint, run_latest
 from embodyrl.data.dataset import CARD
+from embodyrl.inference import convert_checkpoint
 from embodyrl.provenance import LINEAGE_FILE as LINEAGE
 from embodyrl.provenance import lineage, lineage_entry, parent_of
 from embodyrl.reports.adapter_card import export_adapter, render_adapter_card
 from embodyrl.reports.lineage import merge_metrics, plot_lineage, write_lineage
-from embodyrl.reports.model_card import export_training, render_card
+from embodyrl.reports.model_card import render_card
 from embodyrl.training.pipeline import PIPELINE_STATE, pipeline_spec, stage_folder
 
 __all__ = [
@@ -133,11 +134,11 @@ def export_pipeline_policy(
     pipeline: str | Mapping[str, Any], out_dir: str | Path
 ) -> dict[str, Any]:
     """Export the policy that a PPO pipeline (its name or spec) built, its last stage's
-    ``checkpoints/latest.pt``, to ``out_dir`` (:func:`embodyrl.reports.model_card.
-    export_training`) with the pipeline's lineage: the rebuild command, each stage's name and
-    command, after the frozen lineage of the policy its first stage started from; the metrics
-    CSV merges the stages' (and that policy's, when it is one stage's), plotted as the learning
-    curve against the frames and wall-clock of the whole lineage. Returns the last
+    ``checkpoints/latest.pt``, as ``out_dir/policy.pt`` (its inference form,
+    :mod:`embodyrl.inference`) with the pipeline's lineage: the rebuild command, each stage's
+    name and command, after the frozen lineage of the policy its first stage started from; the
+    metrics CSV merges the stages' (and that policy's, when it is one stage's), plotted as the
+    learning curve against the frames and wall-clock of the whole lineage. Returns the last
     stage's checkpoint state. The card is rendered once ``eval.json`` exists."""
     spec = pipeline_spec(pipeline) if isinstance(pipeline, str) else pipeline
     name, out = spec["name"], Path(out_dir)
@@ -146,7 +147,9 @@ def export_pipeline_policy(
     if any("iteration" not in s for s in stages):
         raise ValueError(f"pipeline {name!r} is not a PPO pipeline: export its adapter instead")
     last = run_latest(stages[-1]["folder"])
-    state = export_training(last, out)
+    out.mkdir(parents=True, exist_ok=True)
+    state = load_checkpoint(last)
+    convert_checkpoint(last, out / "policy.pt")
     first = load_checkpoint(run_latest(stages[0]["folder"]))
     before = list(reversed(lineage(first)))[:-1]  # the ancestors of stage 1, oldest first
     parent = stages[0].get("init_from")
