@@ -3,7 +3,8 @@
 Every env carries its own embodiment (:class:`~embodyrl.envs.body.Embodiment`), written into
 its own simulator model; the observation reports it as the normalised description the URMA
 policy conditions on (keys in ``docs/interfaces.md``, names in :mod:`embodyrl.keys`).
-Transforms, evaluation and benchmarks use the public methods below, never the attributes.
+Transforms, evaluation and benchmarks use its public methods, never the attributes: the body
+interventions (:mod:`embodyrl.envs.interventions`) and the readers below.
 """
 
 from __future__ import annotations
@@ -19,11 +20,12 @@ from torchrl.envs import EnvBase
 
 from embodyrl import keys
 from embodyrl.envs import observation as obs
-from embodyrl.envs.body import FIELDS, MAX_PUSH, MAX_START_TILT, Embodiment, check_field
-from embodyrl.envs.checks import check_count, check_tensor_range, env_ids
+from embodyrl.envs.body import FIELDS, Embodiment
+from embodyrl.envs.checks import check_count
 from embodyrl.envs.commands import CommandSampler
 from embodyrl.envs.config import Go2EnvConfig
 from embodyrl.envs.description import describe, joint_structure
+from embodyrl.envs.interventions import BodyInterventionsMixin
 from embodyrl.envs.kinematics import from_roll_pitch_yaw, rotate_inverse, wrap_angle, yaw_of
 from embodyrl.envs.noise import SensorNoise
 from embodyrl.envs.physics import physics_state
@@ -41,8 +43,6 @@ from embodyrl.robots.go2 import constants as go2
 from embodyrl.sim import SimBackend
 from embodyrl.sim.factory import make_backend
 
-EnvIds = torch.Tensor | Iterable[int] | int | None
-
 
 def _sensor_columns(model: mujoco.MjModel, names: Iterable[str], device) -> torch.Tensor:
     """First sensordata column of each named sensor (on ``device``)."""
@@ -50,7 +50,7 @@ def _sensor_columns(model: mujoco.MjModel, names: Iterable[str], device) -> torc
     return torch.tensor(cols, dtype=torch.long, device=device)
 
 
-class Go2Env(EnvStateMixin, SyncFreeMixin, EnvBase):
+class Go2Env(BodyInterventionsMixin, EnvStateMixin, SyncFreeMixin, EnvBase):
     """N Unitree Go2 robots tracking velocity commands at 50 Hz.
 
     Args:
@@ -166,85 +166,6 @@ class Go2Env(EnvStateMixin, SyncFreeMixin, EnvBase):
         self._rng.manual_seed(int(seed) if seed is not None else 0)
 
     # -------------------------------------------------------------- public API
-    def env_ids(self, ids: EnvIds = None) -> torch.Tensor:
-        """``ids`` as a long tensor of env indices on the env's device (see the class
-        docstring); ``None``: every env (a shared tensor: do not write to it)."""
-        if ids is None:
-            return self._all_ids
-        return env_ids(ids, self.num_envs).to(self.device)
-
-    def set_embodiment(self, env_ids: EnvIds = None, **values: Any) -> None:
-        """Change embodiment fields of ``env_ids`` in physics and in the observed description,
-        e.g. ``env.set_embodiment([3], trunk_mass=11.9)``. Fields are those of
-        :class:`Embodiment`; values broadcast to ``[k, ...]``. Everything is validated
-        (bounds in docs/embodiment.md) before anything changes.
-        """
-        unknown = sorted(set(values) - set(FIELDS))
-        if unknown:
-            raise ValueError(f"unknown embodiment fields {unknown}; known: {list(FIELDS)}")
-        ids = self.env_ids(env_ids)
-        new: dict[str, torch.Tensor] = {}
-        for name, value in values.items():
-            target = getattr(self.body, name)[ids]
-            value = torch.as_tensor(value, dtype=torch.float32, device=self.device)
-            new[name] = value.expand_as(target).clone()
-            check_field(name, new[name])
-        for name, value in new.items():
-            getattr(self.body, name)[ids] = value
-        self._write_embodiment(ids, values)
-
-    def _write_embodiment(self, ids: torch.Tensor, names: Iterable[str]) -> None:
-        names, b = set(names), self.body
-        if "trunk_mass" in names:
-            self.sim.set_trunk_mass(ids, b.trunk_mass[ids])
-        if "joint_range" in names:
-            self.sim.set_joint_ranges(
-                ids, b.joint_range[ids], clamp_targets=self.cfg.clamp_targets_to_joint_range
-            )
-        if "torque_limit" in names:
-            self.sim.set_torque_limits(ids, b.torque_limit[ids])
-        if names & {"kp", "kd"}:
-            self.sim.set_pd_gains(ids, b.kp[ids], b.kd[ids])
-        if "friction" in names:
-            self.sim.set_floor_friction(ids, b.friction[ids])
-        if "gravity" in names:
-            self.sim.set_gravity(ids, b.gravity[ids])
-        self._description = None
-
-    def push(self, env_ids: EnvIds, delta_v: Any) -> None:
-        """Kick the trunk of ``env_ids`` by a world-frame velocity ``delta_v`` [k, 3] (m/s),
-        each component within +-``MAX_PUSH``."""
-        ids = self.env_ids(env_ids)
-        dv = torch.as_tensor(delta_v, dtype=torch.float32, device=self.device)
-        dv = dv.expand(len(ids), 3)
-        check_tensor_range("push delta_v (m/s)", dv, -MAX_PUSH, MAX_PUSH)
-        self.sim.push(ids, dv)
-
-    def set_start_pose(self, env_ids: EnvIds, roll_pitch_yaw: Any) -> None:
-        """Trunk orientation (roll, pitch, yaw) [k, 3] (rad) of ``env_ids`` at their next reset;
-        roll and pitch within +-``MAX_START_TILT``."""
-        ids = self.env_ids(env_ids)
-        rpy = torch.as_tensor(roll_pitch_yaw, dtype=torch.float32, device=self.device)
-        rpy = rpy.expand(len(ids), 3)
-        check_tensor_range("start roll/pitch (rad)", rpy[:, :2], -MAX_START_TILT, MAX_START_TILT)
-        check_tensor_range("start yaw (rad)", rpy[:, 2], -2 * torch.pi, 2 * torch.pi)
-        self._init_rpy[ids] = rpy
-
-    def start_pose(self) -> torch.Tensor:
-        """(roll, pitch, yaw) [N, 3] each env starts its next episode with."""
-        return self._init_rpy.clone()
-
-    def set_penalty_scale(self, env_ids: EnvIds, scale: Any) -> None:
-        """Factor in [0, 1] [k] on the negative reward terms of ``env_ids`` (a curriculum's)."""
-        ids = self.env_ids(env_ids)
-        s = torch.as_tensor(scale, dtype=torch.float32, device=self.device).expand(len(ids))
-        check_tensor_range("penalty scale", s, 0.0, 1.0)
-        self._penalty_scale[ids] = s
-
-    def penalty_scale(self) -> torch.Tensor:
-        """The penalty factor of every env [N]."""
-        return self._penalty_scale.clone()
-
     def step_counter(self) -> torch.Tensor:
         """Steps each env has taken in its current episode [N] (long)."""
         return self._step_count.clone()
