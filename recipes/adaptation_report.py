@@ -17,7 +17,8 @@ import json
 from pathlib import Path
 
 from embodyrl.io import atomic_write
-from embodyrl.reports.adaptation import adaptation_lines, combine
+from embodyrl.reports.adaptation import combine
+from embodyrl.reports.adaptation_table import adaptation_lines
 
 
 def _adapter(value: str) -> tuple[str, Path]:

@@ -29,7 +29,8 @@ from embodyrl.inference import checkpoint_digests, convert_checkpoint
 from embodyrl.io import atomic_write, file_md5, file_sha256
 from embodyrl.modules.adapters import AdapterConfig, load_adapter, saved_config
 from embodyrl.provenance import git_commit
-from embodyrl.reports.adaptation import adaptation_lines, combine
+from embodyrl.reports.adaptation import combine
+from embodyrl.reports.adaptation_table import adaptation_lines
 from embodyrl.reports.lineage import read_lineage
 from embodyrl.reports.model_card import evaluation_lines, load_lines
 from embodyrl.reports.tables import comparison_table, markdown_table, nested

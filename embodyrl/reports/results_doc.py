@@ -29,7 +29,7 @@ RESULT_FILES: dict[str, str] = {
     "eval.json": "embodyrl.reports.model_card:evaluation_lines",
     "encoders.json": "embodyrl.reports.adapter_sweep:sweep_lines",
     "windows.json": "embodyrl.reports.adapter_sweep:sweep_lines",
-    "adaptation.json": "embodyrl.reports.adaptation:adaptation_lines",
+    "adaptation.json": "embodyrl.reports.adaptation_table:adaptation_lines",
     "identifiability.json": "embodyrl.reports.identifiability:identifiability_lines",
 }
 

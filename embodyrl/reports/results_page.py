@@ -16,7 +16,7 @@ from typing import Any
 from embodyrl.eval.descriptions import TRUE
 from embodyrl.inference import checkpoint_digests
 from embodyrl.io import file_md5
-from embodyrl.reports.adaptation import adaptation_lines
+from embodyrl.reports.adaptation_table import adaptation_lines
 from embodyrl.reports.adapter_sweep import sweep_lines
 from embodyrl.reports.benchmarks import benchmark_lines
 from embodyrl.reports.identifiability import identifiability_lines

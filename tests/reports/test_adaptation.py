@@ -16,11 +16,11 @@ from embodyrl.reports.adaptation import (
     GAP,
     NO_GAP,
     ORACLE_BELOW,
-    adaptation_lines,
     combine,
     gap_status,
     is_hard,
 )
+from embodyrl.reports.adaptation_table import adaptation_lines
 from embodyrl.reports.results_doc import artifact_sections
 
 ROOT = Path(__file__).resolve().parents[2]
