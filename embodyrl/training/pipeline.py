@@ -26,6 +26,7 @@ from typing import Any
 
 from embodyrl.config_utils import to_plain
 from embodyrl.io import atomic_write
+from embodyrl.training.progress import PipelineSpan, pipeline_span
 
 __all__ = [
     "PIPELINE_STATE",
@@ -295,7 +296,15 @@ def run_pipeline(
             continue
         progress(f"{head}: {stage_command(stage, overrides[i])}")
         stage_dir = stage_folder(run_dir, i, stage.name)
-        if not runners[stage.recipe](configs[i], stage_dir):
+        span = PipelineSpan(
+            f"{spec.get('name', '')} {i + 1}/{len(stages)} {stage.name}",
+            share,
+            size[i] / sum(size),
+            sum(size[i + 1 :]) if all(c.get("total_frames") for c in configs[i + 1 :]) else None,
+        )
+        with pipeline_span(span):
+            finished = runners[stage.recipe](configs[i], stage_dir)
+        if not finished:
             progress(f"{head}: stopped before its end; run the same command again to continue")
             return None
         state.setdefault("commands", {})[stage.name] = stage_command(stage, overrides[i])

@@ -4,18 +4,51 @@ A run stops at ``total_frames`` or after ``max_minutes`` of wall clock, whicheve
 (and earlier when its stop criteria are met). ``RunProgress`` shows the fraction of the
 limit that binds now and the time left to it: the cap's remaining minutes, or the remaining
 frames at this session's frame rate, whichever is shorter.
+
+Inside a staged pipeline (:func:`embodyrl.training.pipeline.run_pipeline`), the same bar shows
+the whole pipeline: its share done, the stage's name, and the time left to the pipeline's end
+(this stage's, plus the later stages' frames at this session's rate) beside the stage's.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
+from contextlib import contextmanager
+from contextvars import ContextVar
+from dataclasses import dataclass
 from typing import IO
 
 from tqdm import tqdm
 
-__all__ = ["RunProgress", "binding_limit"]
+__all__ = ["PipelineSpan", "RunProgress", "binding_limit", "pipeline_span"]
 
 STEPS = 1000  # the bar's resolution
+
+
+@dataclass(frozen=True)
+class PipelineSpan:
+    """Where one stage sits in its pipeline: ``label`` (e.g. ``base_policy 6/8 base_drift``),
+    the pipeline's share done before it and its own share, and the frames of the stages after
+    it (``None`` when they are not all counted in frames, e.g. an adapter pipeline's)."""
+
+    label: str
+    start: float
+    share: float
+    frames_after: float | None
+
+
+_SPAN: ContextVar[PipelineSpan | None] = ContextVar("pipeline_span", default=None)
+
+
+@contextmanager
+def pipeline_span(span: PipelineSpan) -> Iterator[None]:
+    """Training bars made inside this block show the pipeline ``span`` belongs to."""
+    token = _SPAN.set(span)
+    try:
+        yield
+    finally:
+        _SPAN.reset(token)
 
 
 def binding_limit(
@@ -65,6 +98,7 @@ class RunProgress:
     ) -> None:
         self.total_frames, self.max_minutes = total_frames, max_minutes
         self.frames0, self.wall0 = frames, wall_s
+        self.span = _SPAN.get()
         self.bar = tqdm(
             total=STEPS,
             file=file,
@@ -86,7 +120,16 @@ class RunProgress:
         else:
             desc = f"{self.total_frames:,} frames"
         rate = f", {fps:,.0f} frames/s" if fps else ""
-        return desc, fraction, f"{_clock(wall_s)}<{_clock(eta)} left{rate}"
+        clock = f"{_clock(wall_s)}<{_clock(eta)} left"
+        if self.span is not None:
+            span = self.span
+            desc = f"pipeline {span.label} ({desc})"
+            fraction = span.start + span.share * fraction
+            after = span.frames_after
+            total_eta = eta + (after / fps if fps and after is not None else 0.0)
+            known = after is not None and (after == 0 or fps)
+            clock += f" in the stage, {_clock(total_eta) if known else '?'} in the pipeline"
+        return desc, fraction, clock + rate
 
     def update(self, frames: int, wall_s: float, **postfix: object) -> None:
         desc, fraction, clock = self.describe(frames, wall_s)

@@ -235,3 +235,31 @@ def test_the_export_recipes_refuse_an_unfinished_pipeline_in_one_line(tmp_path, 
             recipe(["--pipeline", name, str(tmp_path / "out")])
     with pytest.raises(SystemExit, match="^error: .*not a pipeline run folder"):
         export_policy_recipe(["--pipeline", "implicit", str(tmp_path / "out")])
+
+
+def test_the_training_bar_shows_the_whole_pipeline(tmp_path):
+    """Each stage's bar: the pipeline's share done, the stage, and the time left to the
+    pipeline's end (the later stages' frames at this stage's rate)."""
+    import io
+
+    from embodyrl.training.progress import RunProgress
+
+    spec = {**pipeline_spec("smoke"), "run_dir": str(tmp_path / "p")}  # 192, 192, 256 frames
+    bars: dict[str, str] = {}
+
+    def half_a_stage(cfg, stage_dir):
+        out = io.StringIO()
+        bar = RunProgress(cfg["total_frames"], None, frames=0, wall_s=0.0, file=out)
+        bar.update(cfg["total_frames"] // 2, 1.0)  # half the stage in 1 s
+        bar.close()
+        bars[stage_dir.name] = out.getvalue()
+        return True
+
+    run_pipeline(spec, {"ppo_urma": half_a_stage}, progress=lambda _: None)
+    second = bars["2_second"]  # 30 % before it, 30 % its own: half of it is 45 %
+    assert "pipeline smoke 2/3 second (192 frames)" in second and " 45%|" in second
+    assert "00:01<00:01 left in the stage, 00:04 in the pipeline, 96 frames/s" in second
+    assert "00:01 in the pipeline" in bars["3_third"] and " 80%|" in bars["3_third"]
+    out = io.StringIO()  # outside a pipeline: the stage's own bar
+    RunProgress(100, None, frames=0, wall_s=0.0, file=out).update(50, 1.0)
+    assert "pipeline" not in out.getvalue() and " 50%|" in out.getvalue()
