@@ -15,7 +15,7 @@ PACKAGE = Path(__file__).resolve().parents[1] / "embodyrl"
 # itself and lower ranks. ``logging`` is core: the CSV/W&B logger that training and eval use.
 CORE = (
     "__init__", "keys", "config_utils", "checkpoint", "provenance", "io", "logging", "inference",
-    "paths", "gl", "omp", "locks", "signals",
+    "paths", "gl", "omp", "locks", "signals", "pipeline_span",
 )  # fmt: skip
 RANKS = {
     **dict.fromkeys(CORE, 0),

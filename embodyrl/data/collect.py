@@ -65,6 +65,7 @@ from embodyrl.locks import FolderLock
 from embodyrl.modules.adaptive_policy import load_adaptive_policy
 from embodyrl.modules.loading import load_policy
 from embodyrl.modules.urma import split_actor
+from embodyrl.pipeline_span import pipeline_desc
 from embodyrl.provenance import git_commit
 from embodyrl.robots.go2 import constants as go2
 from embodyrl.signals import safe_stderr
@@ -231,7 +232,11 @@ class Collection:
                 self.storage.reserve(todo[:n])
             self.write_card(0.0)
             with tqdm(
-                total=self.cfg.trajectories, initial=len(done), unit="traj", file=safe_stderr()
+                total=self.cfg.trajectories,
+                initial=len(done),
+                unit="traj",
+                desc=pipeline_desc(),
+                file=safe_stderr(),
             ) as bar:
                 for chunk in (todo[i : i + n] for i in range(0, len(todo), n)):
                     started = time.time()

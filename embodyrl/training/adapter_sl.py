@@ -49,6 +49,7 @@ from embodyrl.modules.adapters import (
 )
 from embodyrl.modules.loading import load_policy
 from embodyrl.modules.urma import split_actor
+from embodyrl.pipeline_span import pipeline_desc
 from embodyrl.provenance import git_commit
 from embodyrl.signals import exit_code, flush_streams, safe_stderr, say
 from embodyrl.training.adapter_config import AdapterTrainConfig, check_config, resume_config
@@ -298,7 +299,13 @@ def _train(cfg: dict, run_dir: Path) -> dict:
     stopped = "max_steps"
     metrics = dict((resume or {}).get("metrics", {}))
     interrupts = Interrupts().install()
-    bar = tqdm(total=t.max_steps, initial=progress["step"], unit="step", file=safe_stderr())
+    bar = tqdm(
+        total=t.max_steps,
+        initial=progress["step"],
+        unit="step",
+        desc=pipeline_desc(),
+        file=safe_stderr(),
+    )
     try:
         try:
             while progress["step"] < t.max_steps:

@@ -26,7 +26,7 @@ from typing import Any
 
 from embodyrl.config_utils import to_plain
 from embodyrl.io import atomic_write
-from embodyrl.training.progress import PipelineSpan, pipeline_span
+from embodyrl.pipeline_span import PipelineSpan, pipeline_span
 
 __all__ = [
     "PIPELINE_STATE",

@@ -5,7 +5,7 @@ A run stops at ``total_frames`` or after ``max_minutes`` of wall clock, whicheve
 limit that binds now and the time left to it: the cap's remaining minutes, or the remaining
 frames at this session's frame rate, whichever is shorter.
 
-Inside a staged pipeline (:func:`embodyrl.training.pipeline.run_pipeline`), the same bar shows
+Inside a staged pipeline (:mod:`embodyrl.pipeline_span`), the same bar shows
 the whole pipeline: its share done, the stage's name, and the time left to the pipeline's end
 (this stage's, plus the later stages' frames at this session's rate) beside the stage's.
 """
@@ -13,42 +13,15 @@ the whole pipeline: its share done, the stage's name, and the time left to the p
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator
-from contextlib import contextmanager
-from contextvars import ContextVar
-from dataclasses import dataclass
 from typing import IO
 
 from tqdm import tqdm
 
-__all__ = ["PipelineSpan", "RunProgress", "binding_limit", "pipeline_span"]
+from embodyrl.pipeline_span import current_span
+
+__all__ = ["RunProgress", "binding_limit"]
 
 STEPS = 1000  # the bar's resolution
-
-
-@dataclass(frozen=True)
-class PipelineSpan:
-    """Where one stage sits in its pipeline: ``label`` (e.g. ``base_policy 6/8 base_drift``),
-    the pipeline's share done before it and its own share, and the frames of the stages after
-    it (``None`` when they are not all counted in frames, e.g. an adapter pipeline's)."""
-
-    label: str
-    start: float
-    share: float
-    frames_after: float | None
-
-
-_SPAN: ContextVar[PipelineSpan | None] = ContextVar("pipeline_span", default=None)
-
-
-@contextmanager
-def pipeline_span(span: PipelineSpan) -> Iterator[None]:
-    """Training bars made inside this block show the pipeline ``span`` belongs to."""
-    token = _SPAN.set(span)
-    try:
-        yield
-    finally:
-        _SPAN.reset(token)
 
 
 def binding_limit(
@@ -98,7 +71,7 @@ class RunProgress:
     ) -> None:
         self.total_frames, self.max_minutes = total_frames, max_minutes
         self.frames0, self.wall0 = frames, wall_s
-        self.span = _SPAN.get()
+        self.span = current_span()
         self.bar = tqdm(
             total=STEPS,
             file=file,

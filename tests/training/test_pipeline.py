@@ -242,10 +242,12 @@ def test_the_training_bar_shows_the_whole_pipeline(tmp_path):
     pipeline's end (the later stages' frames at this stage's rate)."""
     import io
 
+    from embodyrl.pipeline_span import pipeline_desc
     from embodyrl.training.progress import RunProgress
 
     spec = {**pipeline_spec("smoke"), "run_dir": str(tmp_path / "p")}  # 192, 192, 256 frames
     bars: dict[str, str] = {}
+    descs: dict[str, str | None] = {}  # what a collection's or an adapter run's bar says
 
     def half_a_stage(cfg, stage_dir):
         out = io.StringIO()
@@ -253,6 +255,7 @@ def test_the_training_bar_shows_the_whole_pipeline(tmp_path):
         bar.update(cfg["total_frames"] // 2, 1.0)  # half the stage in 1 s
         bar.close()
         bars[stage_dir.name] = out.getvalue()
+        descs[stage_dir.name] = pipeline_desc()
         return True
 
     run_pipeline(spec, {"ppo_urma": half_a_stage}, progress=lambda _: None)
@@ -260,6 +263,8 @@ def test_the_training_bar_shows_the_whole_pipeline(tmp_path):
     assert "pipeline smoke 2/3 second (192 frames)" in second and " 45%|" in second
     assert "00:01<00:01 left in the stage, 00:04 in the pipeline, 96 frames/s" in second
     assert "00:01 in the pipeline" in bars["3_third"] and " 80%|" in bars["3_third"]
+    assert descs["2_second"] == "pipeline smoke 2/3 second (30% before it)"
+    assert pipeline_desc() is None
     out = io.StringIO()  # outside a pipeline: the stage's own bar
     RunProgress(100, None, frames=0, wall_s=0.0, file=out).update(50, 1.0)
     assert "pipeline" not in out.getvalue() and " 50%|" in out.getvalue()
