@@ -215,6 +215,22 @@ def gaits_lines(tables: Mapping[str, Any], paper: Mapping[str, Any]) -> list[str
     ]
 
 
+def untrained_lines(results: Mapping[str, Mapping[str, Any]]) -> list[str]:
+    """One line naming the models the experiment lists but could not run (not trained)."""
+    models = {m for by in results.values() for m in by}
+    absent = [m for m in sorted(models) if not any(_measured(by.get(m)) for by in results.values())]
+    if not absent:
+        return []
+    named = ", ".join(LABELS[m] for m in absent)
+    how = (
+        " The implicit baseline is trained by `python recipes/ppo_urma.py pipeline=implicit`; "
+        "`seed_from=` then runs its pairs alone, on these trials (docs/evaluation.md)."
+        if "implicit" in absent
+        else ""
+    )
+    return [f"Not in this experiment's tables: {named} (not trained when it ran).{how}"]
+
+
 def paper_experiment_lines(folder: str | Path) -> list[str]:
     """The sections of docs/results.md for the paper's experiments (``##`` headings)."""
     folder = Path(folder)
@@ -238,6 +254,8 @@ def paper_experiment_lines(folder: str | Path) -> list[str]:
             continue
         tables = json.loads(path.read_text())
         lines += [_protocol(tables), "", *render[name](tables, paper)]
+        untrained = untrained_lines(tables["results"])
+        lines += ["", *untrained] if untrained else []
         for png in sorted((folder / name).glob("*.png")):
             lines += ["", f"![{name}](../artifacts/paper_eval/{name}/{png.name})"]
         lines.append("")

@@ -95,3 +95,22 @@ def test_sweeps_give_s_rel_where_there_is_a_gap_and_paired_verdicts(tmp_path):
     assert "| axis | Latent: mean S_rel capped / uncapped (points with a gap) |" in text
     assert "| fr_leg | -0.10 / -0.10 (1 of 2) |" in text
     assert "Latent below No Adaptation (paired, 95 % over all 2 points): fr_leg_0.1" in text
+
+
+def test_a_model_not_trained_is_named_under_the_tables_until_its_pairs_run(tmp_path):
+    untrained = {"status": "not trained"}
+    results = {"fr_leg_0.1": {"no_adaptation": row(4.0), "implicit": untrained},
+               "payload_5kg": {"no_adaptation": row(4.0), "implicit": untrained}}  # fmt: skip
+    norm = {c: {"no_adaptation": {"survival": 1.0, "time_alive_s": 1.0, "distance_m": 1.0,
+                                  "heading": 1.0}} for c in results}  # fmt: skip
+    write(tmp_path, "hardware", {"results": results, "normalised": norm, "protocol": {}})
+    text = "\n".join(paper_experiment_lines(tmp_path))
+    assert "Not in this experiment's tables: Implicit (not trained when it ran)" in text
+    assert "pipeline=implicit" in text and "| Implicit |" not in text
+    results["payload_5kg"]["implicit"] = row(3.0)  # one pair run: it is in the table now
+    norm["payload_5kg"]["implicit"] = norm["payload_5kg"]["no_adaptation"]
+    (tmp_path / "hardware" / "results.json").write_text(
+        json.dumps({"results": results, "normalised": norm, "protocol": {}})
+    )
+    text = "\n".join(paper_experiment_lines(tmp_path))
+    assert "Not in this experiment's tables" not in text and "| payload_5kg | Implicit |" in text
