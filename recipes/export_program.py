@@ -8,7 +8,8 @@ Writes ``<out>/<name>.pt2`` (reload: ``embodyrl.modules.export.load_exported``) 
 ``<out>/<name>.json``: the input keys in call order with their shapes, the source files'
 sha256 and the largest difference from the eager policy (refused above 1e-5). ``--compile``
 also writes ``<out>/<name>_aoti.pt2``, the same policy compiled ahead of time for this CPU
-(AOTInductor: about 4x faster at batch 1; needs g++; see ``embodyrl.modules.compiled``).
+(AOTInductor: about 5x faster at batch 1 for the adaptive policy in
+``benchmarks/policy_latency.py``; needs g++; see ``embodyrl.modules.compiled``).
 """
 
 from __future__ import annotations
