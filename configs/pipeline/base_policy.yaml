@@ -1,4 +1,4 @@
-# The shipped base policy (artifacts/base_policy, run 6) from scratch: the eight PPO stages that
+# The shipped base policy (artifacts/base_policy) from scratch: the eight PPO stages that
 # built it, each started from the previous stage's weights (init_from), with the frame counts
 # those stages ran (they were stopped by max_minutes; here each runs its frames exactly).
 # About 90M frames, ~7 h on 2 cores. Run it again to continue: finished stages are skipped and
@@ -31,5 +31,5 @@ stages:
     overrides: [preset=base_drift, max_minutes=null, total_frames=17_203_200, threads=2]
   - name: base_settle          # a learning rate that decays to zero
     overrides: [preset=base_settle, max_minutes=null, threads=2]
-  - name: base_trim            # the heading terms doubled: the shipped run 6
+  - name: base_trim            # the heading terms doubled: the shipped policy
     overrides: [preset=base_trim, max_minutes=null, threads=2]

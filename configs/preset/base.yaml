@@ -10,8 +10,8 @@ total_frames: 100_000_000
 env:
   sensor_noise: {enabled: true}
   # A scaled range is imposed physically only (stiff joint limits), as on the paper's hardware;
-  # with the targets clamped into it, knowing the range changed nothing for that leg (see
-  # docs/base_policy.md, cause 2).
+  # with the targets clamped into it, knowing the range changed nothing for that leg (docs/findings.md,
+  # "Targets clamped"; in full: git show 1d7f65d:docs/base_policy.md, cause 2).
   clamp_targets_to_joint_range: false
   commands:
     axis_only_prob: 0.3           # pure vx, vy or yaw commands: lateral walking, turning in place

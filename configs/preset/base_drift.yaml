@@ -1,6 +1,6 @@
 # @package _global_
-# The base policy, third stage: preset=base_heading plus what run 3 showed it lacked. Why each
-# change: docs/base_policy.md ("Run 4"). Start it from the second stage's weights:
+# The base policy, third stage: preset=base_heading plus what the base_heading stage lacked. Why
+# each change: docs/base_policy.md (in full: git show 1d7f65d:docs/base_policy.md, "Run 4"). Start it from the second stage's weights:
 #   python recipes/ppo_urma.py preset=base_drift init_from=<the previous stage's checkpoint>
 # (a stage of pipeline=base_policy, configs/pipeline/base_policy.yaml, which chains them)
 # (the critic gains two inputs; init_from widens its first layer with zero columns).
@@ -13,12 +13,12 @@ env:
   # state is unobservable and the heading terms' credit is noise to the advantage.
   privileged_heading: true
   # Fail a trial in training as the evaluation does: any joint above the Go2's 15 rad/s.
-  # Run 3 failed 28 % of turning-in-place trials on speed under the penalty alone.
+  # base_heading failed 28 % of turning-in-place trials on speed under the penalty alone.
   terminate_above_joint_speed: 15.0
   commands:
-    axis_only_prob: 0.4           # more pure lateral commands: run 3 lost 0.08 m/s of vy
+    axis_only_prob: 0.4           # more pure lateral commands: base_heading lost 0.08 m/s of vy
   rewards:
     scales:
       # |drift| (rad): a gradient that does not vanish beyond 0.5 rad, where `heading` does,
-      # so a circling robot (locked leg: 1.3-2.3 rad in run 3) is pulled back.
+      # so a circling robot (locked leg: 1.3-2.3 rad after base_heading) is pulled back.
       heading_drift: -1.0

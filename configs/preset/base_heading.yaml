@@ -1,7 +1,7 @@
 # @package _global_
 # The base policy, second stage: preset=base plus a world-frame heading reward, a stiffer
 # hardware speed penalty and more frequent body changes inside an episode. Why each change:
-# docs/base_policy.md ("Run 3"). Start it from the first stage's weights:
+# docs/base_policy.md (stage table; in full: git show 1d7f65d:docs/base_policy.md, "Run 3"). Start it from the first stage's weights:
 #   python recipes/ppo_urma.py preset=base_heading init_from=<the previous stage's checkpoint>
 # (a stage of pipeline=base_policy, configs/pipeline/base_policy.yaml, which chains them)
 defaults:

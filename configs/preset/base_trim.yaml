@@ -1,14 +1,14 @@
 # @package _global_
 # The base policy, fifth stage: preset=base_settle with the world-frame heading terms doubled.
-# Run 5's Oracle and No Adaptation differ mostly in heading (tracking_xy and tracking_yaw agree
+# base_settle's Oracle and No Adaptation differ mostly in heading (tracking_xy and tracking_yaw agree
 # to 0.01 on every hard body), and the heading a body ends with is set by a body-specific trim
 # that only the description names: told +5 / +7 kg, the policy drifts 0.28 / 0.34 rad on the
 # intact robot (0.15 told the truth), and a locked rear leg circles with either description
 # although its yaw rate is observed. Doubling the terms that pay for holding the heading makes
-# those trims worth learning. Start it from run 5's weights:
+# those trims worth learning. Start it from base_settle's weights:
 #   python recipes/ppo_urma.py preset=base_trim init_from=<the previous stage's checkpoint>
 # (a stage of pipeline=base_policy, configs/pipeline/base_policy.yaml, which chains them)
-# Why: docs/base_policy.md ("Run 6").
+# Why: docs/base_policy.md (in full: git show 1d7f65d:docs/base_policy.md, "Run 6").
 defaults:
   - base_settle
   - _self_

@@ -1,5 +1,5 @@
-# Choose one checkpoint of a run on a validation seed (embodyrl/eval/selection.py):
-#   python recipes/select_checkpoint.py 'candidates=[artifacts/base_policy/policy.pt,runs/<run>/checkpoints]'
+# Choose one checkpoint of a run on a validation seed (candidates.py, ranking.py):
+#   python experiments/checkpoint_selection/run.py 'candidates=[artifacts/base_policy/policy.pt,runs/<run>/checkpoints]'
 # then evaluate only the selected checkpoint on the test seed (recipes/evaluate_locomotion.py).
 candidates: ???           # checkpoint files, or folders (every ckpt_*.pt in them), in order
 seed: 2027                # the validation seed: seeds the band's draws, noise and random commands
@@ -11,7 +11,7 @@ criteria_conditions: [nominal_commands, fr_leg_0.3, payload_5kg]  # Oracle only 
 band: {}                  # overrides of EvaluationBand (embodyrl/tasks/band.py)
 failure:
   joint_speed_limit: 15.0 # rad/s: a trial fails when any joint exceeds it
-criteria:                 # issue 11's twelve, checked on the true description
+criteria:                 # the base policy's twelve, checked on the true description
   nominal_forward: {survival: ">= 0.95", vx: ">= 0.4", heading_deviation_rad: "<= 0.1745"}
   nominal_lateral: {survival: ">= 0.95", vy: ">= 0.2"}
   nominal_turning: {survival: ">= 0.95", yaw_rate: ">= 0.35"}

@@ -1,7 +1,7 @@
 # Sensitivity of a checkpoint's deterministic action to each description input
 # (docs/evaluation.md, "Description sensitivity").
-#   python recipes/sensitivity.py checkpoint=artifacts/ppo_urma_base_wip/policy.pt \
-#       out_dir=artifacts/ppo_urma_base_wip states=640
+#   python experiments/description_sensitivity/run.py checkpoint=artifacts/base_policy/policy.pt \
+#       out_dir=runs/sensitivity/base_policy states=640
 checkpoint: ???
 out_dir: null     # where sensitivity.json goes (default: the run dir)
 states: 640       # states measured on (policy inputs from nominal-body rollouts)
