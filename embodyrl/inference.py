@@ -35,7 +35,7 @@ ADAPTER_FORMAT = "embodyrl.adapter.inference/1"
 
 #: What each kind keeps (the rest of a training checkpoint is dropped).
 _KEEP = {
-    POLICY_FORMAT: ("actor", "critic", "config", "counters", "init_from", "commits"),
+    POLICY_FORMAT: ("actor", "critic", "config", "counters", "init_from", "commits", "machines"),
     ADAPTER_FORMAT: (
         "adapter_config", "adapter", "config", "dataset", "features", "base_policy", "commits",
         "step", "best", "best_metrics", "metrics", "wall_clock_s", "stopped",

@@ -1,8 +1,11 @@
-"""Provenance of a run: the code it ran (git commit) and the runs it started from (lineage)."""
+"""Provenance of a run: the code it ran (git commit), the machine it ran on, and the runs it
+started from (lineage)."""
 
 from __future__ import annotations
 
 import json
+import os
+import platform
 import subprocess
 from collections.abc import Mapping
 from pathlib import Path
@@ -19,6 +22,29 @@ def git_commit() -> str:
         return sha + ("-dirty" if dirty.stdout.strip() else "")
     except (OSError, subprocess.CalledProcessError):
         return "unknown"
+
+
+def machine() -> dict[str, Any]:
+    """CPU model, core count, the bfloat16 flags and the load average now."""
+    model, flags = platform.processor() or "unknown", set()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            key, _, value = line.partition(":")
+            if key.strip() == "model name":
+                model = value.strip()
+            elif key.strip() == "flags":
+                flags = set(value.split())
+    except OSError:
+        pass
+    fast_bf16 = sorted(flags & {"amx_bf16", "avx512_bf16"})
+    return {"cpu": model, "cores": os.cpu_count(), "avx2": "avx2" in flags,
+            "bf16_units": fast_bf16, "load_average": round(os.getloadavg()[0], 2)}  # fmt: skip
+
+
+def machine_label() -> str:
+    """``<CPU model>, <n> cores``: what a run's wall-clock was measured on."""
+    m = machine()
+    return f"{m['cpu']}, {m['cores']} cores"
 
 
 LINEAGE_COUNTERS = ("iteration", "frames", "wall_clock_s", "resumes")
@@ -40,6 +66,13 @@ def _frozen_chain(checkpoint: Path, state: Mapping[str, Any]) -> list[dict[str, 
     entry = lineage_entry(state)
     first = {k: (chain[0] if chain else {}).get(k) for k in entry}
     return chain if first == entry else None
+
+
+def machines_of(state: Mapping[str, Any]) -> dict[str, list[str]]:
+    """``{"machines": [...]}``, the machines a run's segments ran on, oldest first and each
+    once (empty for a checkpoint saved before runs recorded them)."""
+    machines = list(dict.fromkeys(state.get("machines", [])))
+    return {"machines": machines} if machines else {}
 
 
 def parent_of(state: Mapping[str, Any]) -> str | None:
@@ -74,7 +107,7 @@ def lineage(
     chain: list[dict[str, Any]] = []
     override = parent
     while True:
-        chain.append(lineage_entry(state))
+        chain.append({**lineage_entry(state), **machines_of(state)})
         parent = override or parent_of(state)
         override = None  # only the first hop
         if not parent or len(chain) > max_depth:

@@ -7,7 +7,7 @@ import json
 import torch
 
 from embodyrl.checkpoint import load_checkpoint, save_checkpoint
-from embodyrl.provenance import lineage
+from embodyrl.provenance import lineage, machine_label
 from embodyrl.reports.lineage import read_lineage
 from embodyrl.reports.model_card import export_run, render_card, write_evaluation
 from embodyrl.training.ppo import PPOTrainer
@@ -45,6 +45,7 @@ def test_lineage_survives_resume_and_reaches_the_model_card(tmp_path):
     state = load_checkpoint(child_ckpt)
     assert state["init_from"] == str(parent_ckpt)  # the resume config had no init_from
     assert len(state["commits"]) == 2  # one per training segment
+    assert state["machines"] == [machine_label()] * 2  # and the machine each one ran on
 
     chain = lineage(state)
     assert [run.get("init_from") for run in chain] == [str(parent_ckpt), None]
@@ -58,6 +59,8 @@ def test_lineage_survives_resume_and_reaches_the_model_card(tmp_path):
     assert "From scratch: 512 frames" in text and "1 resumes" in text
     assert "an inference checkpoint" in text  # the file it wrote, not the training checkpoint
     assert f"converted from `{child_ckpt}`" in text
+    assert "| machine |" in text and f"| {machine_label()} |" in text  # whose wall-clock it is
+    assert load_checkpoint(tmp_path / "export" / "policy.pt")["machines"] == state["machines"]
     for name in ("policy.pt", "metrics.csv", "learning_curve.png"):
         assert (tmp_path / "export" / name).is_file()
     assert json.loads((tmp_path / "export" / "eval.json").read_text())["results"] == results

@@ -10,18 +10,16 @@ average recorded beside them.
 from __future__ import annotations
 
 import json
-import os
-import platform
 import shlex
 import sys
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from embodyrl.provenance import git_commit
+from embodyrl.provenance import git_commit, machine
 from embodyrl.reports.tables import markdown_table
 
-__all__ = ["benchmark_lines", "machine", "target", "write_record"]
+__all__ = ["benchmark_lines", "target", "write_record"]
 
 
 def _cell(value: Any) -> str:
@@ -70,23 +68,6 @@ def benchmark_lines(folder: str | Path) -> list[str]:
     for path in paths:
         lines += _record_lines(json.loads(path.read_text()))
     return lines
-
-
-def machine() -> dict[str, Any]:
-    """CPU model, core count, the bfloat16 flags and the load average now."""
-    model, flags = platform.processor() or "unknown", set()
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            key, _, value = line.partition(":")
-            if key.strip() == "model name":
-                model = value.strip()
-            elif key.strip() == "flags":
-                flags = set(value.split())
-    except OSError:
-        pass
-    fast_bf16 = sorted(flags & {"amx_bf16", "avx512_bf16"})
-    return {"cpu": model, "cores": os.cpu_count(), "avx2": "avx2" in flags,
-            "bf16_units": fast_bf16, "load_average": round(os.getloadavg()[0], 2)}  # fmt: skip
 
 
 def target(text: str, value: float, met: bool) -> dict[str, Any]:

@@ -52,22 +52,26 @@ def card_lineage(out_dir: str | Path, state: Mapping[str, Any]) -> list[dict[str
 def _lineage_lines(chain: list[dict[str, Any]]) -> list[str]:
     if len(chain) < 2:
         return []
+    # The machine column only once some stage recorded its machine (older runs did not).
+    machines = any(run.get("machines") for run in chain)
     lines = [
         "## Lineage (oldest first: each stage started from the weights of the one above)",
         "",
         "| stage | run | started from | iterations | frames | wall-clock (min) | resumes "
-        "| commits |",
-        "|---|---|---|---|---|---|---|---|",
+        "| commits |" + (" machine |" if machines else ""),
+        "|---|---|---|---|---|---|---|---|" + ("---|" if machines else ""),
     ]
     for run in reversed(chain):
         if run.get("missing"):
-            lines.append(f"| | `{run['run_name']}` (not found) | | | | | | |")
+            lines.append(f"| | `{run['run_name']}` (not found) | | | | | | |" + " |" * machines)
             continue
         commits = ", ".join(f"`{str(c)[:12]}`" for c in run.get("commits", [])) or "-"
+        machine = f" {'; '.join(run.get('machines', [])) or '-'} |" if machines else ""
         lines.append(
             f"| {run.get('stage', '')} | {run['run_name']} | `{run.get('init_from', '-')}` | "
             f"{run['iteration']} | "
             f"{run['frames']:,} | {run['wall_clock_s'] / 60:.1f} | {run['resumes']} | {commits} |"
+            + machine
         )
     found = [r for r in chain if not r.get("missing")]
     lines += [

@@ -19,7 +19,7 @@ from embodyrl.checkpoint import CHECKPOINTS, LATEST, load_checkpoint, run_latest
 from embodyrl.data.dataset import CARD
 from embodyrl.inference import convert_checkpoint
 from embodyrl.provenance import LINEAGE_FILE as LINEAGE
-from embodyrl.provenance import lineage, lineage_entry, parent_of
+from embodyrl.provenance import lineage, lineage_entry, machines_of, parent_of
 from embodyrl.reports.adapter_card import export_adapter, render_adapter_card
 from embodyrl.reports.lineage import merge_metrics, plot_lineage, write_lineage
 from embodyrl.reports.model_card import render_card
@@ -56,7 +56,7 @@ def _ppo_entry(folder: Path) -> dict[str, Any]:
     """A PPO stage's lineage entry (as :func:`embodyrl.provenance.lineage` writes one)."""
     state = load_checkpoint(run_latest(folder))
     parent = parent_of(state)
-    return {"commits": state.get("commits", []), **lineage_entry(state),
+    return {"commits": state.get("commits", []), **lineage_entry(state), **machines_of(state),
             **({"init_from": str(parent)} if parent else {})}  # fmt: skip
 
 

@@ -21,7 +21,7 @@ from torchrl.checkpoint import GlobalRNGState
 
 from embodyrl.modules.implicit import load_actor_weights
 from embodyrl.modules.loading import load_widening_inputs
-from embodyrl.provenance import git_commit
+from embodyrl.provenance import git_commit, machine_label
 
 if TYPE_CHECKING:
     from embodyrl.training.ppo import PPOTrainer
@@ -44,6 +44,7 @@ class RunState:
         self.init_from = trainer.cfg.init_from  # the run's starting weights, kept across resumes
         self.pending_eval: dict | None = None  # an iteration learnt, not yet evaluated/logged
         self.commits = [git_commit()]  # the code of each training segment (one per resume)
+        self.machines = [machine_label()]  # and the machine it ran on (its wall-clock's)
 
     def state_dict(self) -> dict:
         t = self.trainer
@@ -64,6 +65,7 @@ class RunState:
             "run_dir": str(t.run_dir),
             "init_from": self.init_from,
             "commits": list(self.commits),
+            "machines": list(self.machines),
             "pending_eval": self.pending_eval,
         }
 
@@ -90,6 +92,7 @@ class RunState:
         self.init_from = state.get("init_from")
         self.pending_eval = state.get("pending_eval")
         self.commits = [*state.get("commits", []), *self.commits]
+        self.machines = [*state.get("machines", []), *self.machines]
 
     def load_weights(self, state: Mapping[str, Any]) -> None:
         """Actor and critic only (``init_from``: a new run from another run's weights). The
