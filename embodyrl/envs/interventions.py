@@ -22,8 +22,9 @@ class BodyInterventionsMixin:
     the buffers ``_all_ids``, ``_init_rpy``, ``_penalty_scale`` and ``_description``."""
 
     def env_ids(self, ids: EnvIds = None) -> torch.Tensor:
-        """``ids`` as a long tensor of env indices on the env's device (see the class
-        docstring); ``None``: every env (a shared tensor: do not write to it)."""
+        """``ids`` as a long tensor of env indices on the env's device (the forms accepted:
+        :class:`~embodyrl.envs.go2_env.Go2Env`); ``None``: every env (a shared tensor: do not
+        write to it)."""
         if ids is None:
             return self._all_ids
         return env_ids(ids, self.num_envs).to(self.device)
