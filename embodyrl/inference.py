@@ -38,7 +38,7 @@ _KEEP = {
     POLICY_FORMAT: ("actor", "critic", "config", "counters", "init_from", "commits", "machines"),
     ADAPTER_FORMAT: (
         "adapter_config", "adapter", "config", "dataset", "features", "base_policy", "commits",
-        "step", "best", "best_metrics", "metrics", "wall_clock_s", "stopped",
+        "machines", "step", "best", "best_metrics", "metrics", "wall_clock_s", "stopped",
     ),
 }  # fmt: skip
 

@@ -367,6 +367,7 @@ def render_adapter_card(out_dir: str | Path, base_policy: str | Path = BASE_POLI
         + " (approximate: from the run's config.yaml to its last checkpoint, pauses between "
         "resumes included)",
         *[f"- trained at commit `{c}`" for c in state.get("commits", [])],
+        *[f"- trained on {m}" for m in state.get("machines", [])],
         f"- exported from `{training['source_run']}` at commit `{training['exported_at']}`",
         "",
         "![learning curve](learning_curve.png)",

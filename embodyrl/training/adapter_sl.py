@@ -50,7 +50,7 @@ from embodyrl.modules.adapters import (
 from embodyrl.modules.loading import load_policy
 from embodyrl.modules.urma import split_actor
 from embodyrl.pipeline_span import pipeline_desc
-from embodyrl.provenance import git_commit
+from embodyrl.provenance import git_commit, machine_label
 from embodyrl.signals import exit_code, flush_streams, safe_stderr, say
 from embodyrl.training.adapter_config import AdapterTrainConfig, check_config, resume_config
 from embodyrl.training.interrupts import Interrupts
@@ -268,6 +268,7 @@ def _train(cfg: dict, run_dir: Path) -> dict:
     cfg["adapter"] = config_dict(adapter_cfg)
     cfg["train"] = dataclasses.asdict(t)
     commits = sorted(set((resume or {}).get("commits", [])) | {git_commit()})
+    machines = list(dict.fromkeys([*(resume or {}).get("machines", []), machine_label()]))
     dataset = {"path": _recorded_path(cfg["dataset"]), "counts": train.card["counts"]}
     provenance = {
         "config": cfg,
@@ -275,6 +276,7 @@ def _train(cfg: dict, run_dir: Path) -> dict:
         "features": train.card.get("features", {}),
         "base_policy": train.card["base_policy"],
         "commits": commits,
+        "machines": machines,  # what its wall-clock was measured on
     }
 
     session_start, clock_before = time.time(), progress["wall_clock_s"]

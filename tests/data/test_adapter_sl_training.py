@@ -20,6 +20,7 @@ from embodyrl.data.targets import normalised_loss
 from embodyrl.envs.description import KP_SCALE
 from embodyrl.io import file_sha256
 from embodyrl.modules.adapters import AdapterConfig, load_adapter
+from embodyrl.provenance import machine_label
 from embodyrl.robots.go2 import constants as go2
 from embodyrl.training import adapter_sl
 from embodyrl.training.adapter_sl import AdapterTrainConfig, adaptable_latent, train_adapter
@@ -369,7 +370,8 @@ def test_a_checkpoint_records_its_data_settings_and_normalisers(tiny_dataset, tm
     assert set(state) == {"adapter", "adapter_config", "optimizer", "generator", "rng", "step",
                           "best", "bad_evals", "best_metrics", "wall_clock_s", "stopped",
                           "metrics", "config", "dataset", "features", "base_policy", "commits",
-                          "content_sha256"}  # fmt: skip
+                          "machines", "content_sha256"}  # fmt: skip
+    assert state["machines"] == [machine_label()]  # what its wall-clock was measured on
     assert state["step"] == 10 and state["bad_evals"] == 0 and state["stopped"] is None
     assert 0 < state["wall_clock_s"] <= elapsed + 0.05  # this session's time only (rounded)
     group = state["optimizer"]["param_groups"][0]

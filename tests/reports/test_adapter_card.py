@@ -16,6 +16,7 @@ from embodyrl.data import Collection
 from embodyrl.inference import ADAPTER_FORMAT
 from embodyrl.io import file_sha256
 from embodyrl.modules.adapters import AdapterConfig
+from embodyrl.provenance import machine_label
 from embodyrl.reports.adapter_card import (
     BASE_POLICY,
     export_adapter,
@@ -55,6 +56,7 @@ def test_export_writes_every_file_and_the_card_shows_best_pt(run, tmp_path):
     assert all(torch.equal(v, best["adapter"][k]) for k, v in shipped["adapter"].items())
     text = card.read_text()
     assert "a smoke adapter" in text and f"best, step {best['step']})" in text
+    assert f"- trained on {machine_label()}" in text  # whose wall-clock the card gives
     for group in ("nominal", "torque_limit", "range_min", "range_max", "trunk_mass"):
         norm, units = (
             best["metrics"][f"val/rmse_{group}_norm"],
