@@ -21,13 +21,14 @@ JSON manifest, while runs, model cards and the committed ``artifacts/*/policy.pt
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import os
 import pickle
 import re
 import shutil
 import zipfile
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -162,6 +163,20 @@ def load_checkpoint(
 def run_latest(run_dir: str | os.PathLike) -> Path:
     """A PPO run folder's newest checkpoint: ``<run_dir>/checkpoints/latest.pt``."""
     return Path(run_dir) / CHECKPOINTS / LATEST
+
+
+def exit_on_bad_input(main: Callable[..., Any]) -> Callable[..., Any]:
+    """A command-line entry point whose bad input (a missing, unfinished or corrupt
+    checkpoint, a bad value) ends the program on one ``error:`` line, not a traceback."""
+
+    @functools.wraps(main)
+    def run(*args: Any, **kwargs: Any) -> Any:
+        try:
+            return main(*args, **kwargs)
+        except (CheckpointError, FileNotFoundError, ValueError) as e:
+            raise SystemExit(f"error: {e}") from None
+
+    return run
 
 
 def _first_line(error: BaseException) -> str:

@@ -17,21 +17,15 @@ from __future__ import annotations
 
 import argparse
 
-from embodyrl.checkpoint import CheckpointError
+from embodyrl.checkpoint import exit_on_bad_input
 from embodyrl.inference import convert_checkpoint
 from embodyrl.reports.adapter_card import export_adapter, render_adapter_card
 from embodyrl.reports.pipeline_lineage import export_pipeline_adapter
 
 
+@exit_on_bad_input
 def main(argv: list[str] | None = None) -> None:
     """Parse the command line and export; a bad input ends with one ``error:`` line."""
-    try:
-        _export(argv)
-    except (CheckpointError, FileNotFoundError, ValueError) as e:
-        raise SystemExit(f"error: {e}") from None
-
-
-def _export(argv: list[str] | None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("run", nargs="?", help="adapter run folder (holds best.pt, metrics.csv)")
     parser.add_argument("out", nargs="?", help="artifact folder to write")

@@ -17,21 +17,15 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from embodyrl.checkpoint import CheckpointError
+from embodyrl.checkpoint import exit_on_bad_input
 from embodyrl.inference import convert_checkpoint
 from embodyrl.reports.model_card import export_training
 from embodyrl.reports.pipeline_lineage import export_pipeline_policy
 
 
+@exit_on_bad_input
 def main(argv: list[str] | None = None) -> Path:
     """Parse the command line and export; a bad input ends with one ``error:`` line."""
-    try:
-        return _export(argv)
-    except (CheckpointError, FileNotFoundError, ValueError) as e:
-        raise SystemExit(f"error: {e}") from None
-
-
-def _export(argv: list[str] | None) -> Path:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("checkpoint", type=Path, nargs="?", help="a PPO checkpoint (.pt)")
     parser.add_argument("out", type=Path, help="the artifact folder (or, --convert, the file)")

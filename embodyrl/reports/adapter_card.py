@@ -28,7 +28,7 @@ from embodyrl.eval.plots import plot_learning_curves, read_metrics_csv
 from embodyrl.inference import checkpoint_digests, convert_checkpoint
 from embodyrl.io import atomic_write, file_md5, file_sha256
 from embodyrl.modules.adapters import AdapterConfig, load_adapter, saved_config
-from embodyrl.provenance import git_commit
+from embodyrl.provenance import git_commit, machines_of
 from embodyrl.reports.adaptation import combine
 from embodyrl.reports.adaptation_table import adaptation_lines
 from embodyrl.reports.lineage import read_lineage
@@ -367,7 +367,7 @@ def render_adapter_card(out_dir: str | Path, base_policy: str | Path = BASE_POLI
         + " (approximate: from the run's config.yaml to its last checkpoint, pauses between "
         "resumes included)",
         *[f"- trained at commit `{c}`" for c in state.get("commits", [])],
-        *[f"- trained on {m}" for m in state.get("machines", [])],
+        *[f"- trained on {m}" for m in machines_of(state).get("machines", [])],
         f"- exported from `{training['source_run']}` at commit `{training['exported_at']}`",
         "",
         "![learning curve](learning_curve.png)",

@@ -215,20 +215,28 @@ def gaits_lines(tables: Mapping[str, Any], paper: Mapping[str, Any]) -> list[str
     ]
 
 
+#: The command that trains each model an experiment may list (the models it loads by name).
+TRAIN_COMMANDS = {
+    "implicit": "python recipes/ppo_urma.py pipeline=implicit",
+    "explicit": "python recipes/adapter_sl.py pipeline=adapter_explicit",
+    "latent": "python recipes/adapter_sl.py pipeline=adapter_latent",
+}
+
+
 def untrained_lines(results: Mapping[str, Mapping[str, Any]]) -> list[str]:
-    """One line naming the models the experiment lists but could not run (not trained)."""
+    """One line naming the models the experiment lists but could not run (not trained),
+    with the command that trains each and how its pairs are then added."""
     models = {m for by in results.values() for m in by}
     absent = [m for m in sorted(models) if not any(_measured(by.get(m)) for by in results.values())]
     if not absent:
         return []
-    named = ", ".join(LABELS[m] for m in absent)
-    how = (
-        " The implicit baseline is trained by `python recipes/ppo_urma.py pipeline=implicit`; "
-        "`seed_from=` then runs its pairs alone, on these trials (docs/evaluation.md)."
-        if "implicit" in absent
-        else ""
+    named = ", ".join(
+        LABELS[m] + (f" (`{TRAIN_COMMANDS[m]}`)" if m in TRAIN_COMMANDS else "") for m in absent
     )
-    return [f"Not in this experiment's tables: {named} (not trained when it ran).{how}"]
+    return [
+        f"Not in this experiment's tables (not trained when it ran): {named}. Once trained, "
+        "`seed_from=` runs its pairs alone, on these trials (docs/evaluation.md)."
+    ]
 
 
 def paper_experiment_lines(folder: str | Path) -> list[str]:

@@ -268,7 +268,7 @@ def _train(cfg: dict, run_dir: Path) -> dict:
     cfg["adapter"] = config_dict(adapter_cfg)
     cfg["train"] = dataclasses.asdict(t)
     commits = sorted(set((resume or {}).get("commits", [])) | {git_commit()})
-    machines = list(dict.fromkeys([*(resume or {}).get("machines", []), machine_label()]))
+    machines = [*(resume or {}).get("machines", []), machine_label()]  # one per segment
     dataset = {"path": _recorded_path(cfg["dataset"]), "counts": train.card["counts"]}
     provenance = {
         "config": cfg,

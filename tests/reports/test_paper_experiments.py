@@ -105,8 +105,11 @@ def test_a_model_not_trained_is_named_under_the_tables_until_its_pairs_run(tmp_p
                                   "heading": 1.0}} for c in results}  # fmt: skip
     write(tmp_path, "hardware", {"results": results, "normalised": norm, "protocol": {}})
     text = "\n".join(paper_experiment_lines(tmp_path))
-    assert "Not in this experiment's tables: Implicit (not trained when it ran)" in text
-    assert "pipeline=implicit" in text and "| Implicit |" not in text
+    assert (
+        "Not in this experiment's tables (not trained when it ran): "
+        "Implicit (`python recipes/ppo_urma.py pipeline=implicit`)." in text
+    )
+    assert "| Implicit |" not in text
     results["payload_5kg"]["implicit"] = row(3.0)  # one pair run: it is in the table now
     norm["payload_5kg"]["implicit"] = norm["payload_5kg"]["no_adaptation"]
     (tmp_path / "hardware" / "results.json").write_text(
