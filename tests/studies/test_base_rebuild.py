@@ -75,3 +75,13 @@ def test_the_study_writes_its_summary(tmp_path, monkeypatch):
     assert json.loads((tmp_path / "s.json").read_text())["stages_done"] == 1
     with pytest.raises(SystemExit, match="does not exist"):
         compare.main(["--clone", str(tmp_path / "nowhere")])
+
+
+def test_the_stage_probe_evaluates_the_missed_criteria_on_the_cards_conditions(tmp_path):
+    from experiments.base_rebuild.stages import eval_command
+
+    cmd = eval_command(tmp_path / "s.pt", tmp_path / "run")
+    assert f"checkpoint={tmp_path / 's.pt'}" in cmd and "descriptions=[true]" in cmd
+    assert "eval_conditions=[nominal_forward,nominal_lateral]" in cmd
+    criteria = cmd[cmd.index("~criteria") + 1]
+    assert "heading_deviation_rad: '<= 0.1745'" in criteria and "vy: '>= 0.2'" in criteria
