@@ -58,12 +58,12 @@ def evaluate(checkpoint: Path, run_dir: Path) -> dict[str, Any]:
 
 def markdown(result: Mapping[str, Mapping[str, Any]]) -> str:
     """One row per stage: each criterion's value rebuilt / shipped, a missed one in bold."""
-    names = [f"{c}/{m}" for c, ms in CRITERIA.items() for m in ms]
+    names = {f"{c}/{m}": t for c, ms in CRITERIA.items() for m, t in ms.items()}
 
     def cell(v: Mapping[str, Any]) -> str:
         return f"{v['value']:.3f}" if v["passed"] else f"**{v['value']:.3f}**"
 
-    head = [f"{n} ({CRITERIA[n.split('/')[0]][n.split('/')[1]]})" for n in names]
+    head = [f"{n} ({threshold})" for n, threshold in names.items()]
     lines = ["| stage | " + " | ".join(head) + " |", "|---|" + "---|" * len(names)]
     for stage, by in sorted(result.items()):
         cells = [f"{cell(by['rebuilt'][n])} / {cell(by['shipped'][n])}" for n in names]
