@@ -85,3 +85,15 @@ def test_the_stage_probe_evaluates_the_missed_criteria_on_the_cards_conditions(t
     assert "eval_conditions=[nominal_forward,nominal_lateral]" in cmd
     criteria = cmd[cmd.index("~criteria") + 1]
     assert "heading_deviation_rad: '<= 0.1745'" in criteria and "vy: '>= 0.2'" in criteria
+
+
+def test_the_stage_table_marks_a_missed_criterion_in_bold():
+    from experiments.base_rebuild.stages import CRITERIA, markdown
+
+    names = [f"{c}/{m}" for c, ms in CRITERIA.items() for m in ms]
+    rebuilt = {n: {"value": 0.1, "passed": n != "nominal_lateral/vy"} for n in names}
+    shipped = {n: {"value": 0.3, "passed": True} for n in names}
+    text = markdown({"8_base_trim": {"rebuilt": rebuilt, "shipped": shipped}})
+    assert "nominal_lateral/vy (>= 0.2)" in text.splitlines()[0]
+    row = "| 8_base_trim | 0.100 / 0.300 | 0.100 / 0.300 | **0.100** / 0.300 |"
+    assert text.splitlines()[2] == row
