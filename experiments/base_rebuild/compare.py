@@ -19,6 +19,8 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+from embodyrl.reports.tables import markdown_table
+
 ROOT = Path(__file__).resolve().parents[2]
 RESULTS = Path(__file__).resolve().parent / "results"
 SHIPPED = ROOT / "artifacts" / "base_policy"
@@ -83,26 +85,35 @@ def summary(
     }
 
 
+#: The stage table's columns: (heading, key, format), each cell "rebuilt / shipped".
+STAGE_COLUMNS = [("frames", "frames", ",.0f"), ("training s", "wall_clock_s", ",.0f"),
+                 ("frames/s", "frames_per_s", ",.0f"), ("return", "return", ".1f"),
+                 ("xy tracking", "tracking_xy", ".2f")]  # fmt: skip
+
+
 def markdown(result: Mapping[str, Any]) -> str:
     """The README's tables from a summary."""
-    lines = ["| stage | frames | training s | frames/s | return | xy tracking |",
-             "|---|---|---|---|---|---|"]  # fmt: skip
-    for s in result["stages"]:
-        r, o = s["rebuilt"], s["shipped"]
-        lines.append(
-            f"| {s['stage']} | {r['frames']:,.0f} / {o['frames']:,.0f} "
-            f"| {r['wall_clock_s']:,.0f} / {o['wall_clock_s']:,.0f} "
-            f"| {r['frames_per_s']:,.0f} / {o['frames_per_s']:,.0f} | {r['return']:.1f} / "
-            f"{o['return']:.1f} | {r['tracking_xy']:.2f} / {o['tracking_xy']:.2f} |"
-        )
-    w = result["wall_clock_s"]
-    lines += ["", "Each cell: rebuilt / shipped. Training time, the stages above: "
-              f"{w['rebuilt'] / 3600:.2f} h rebuilt, {w['shipped'] / 3600:.2f} h shipped.", "",
-              "| criterion | threshold | shipped | rebuilt |", "|---|---|---|---|"]  # fmt: skip
+    stage_rows = [
+        [
+            s["stage"],
+            *(f"{s['rebuilt'][k]:{f}} / {s['shipped'][k]:{f}}" for _, k, f in STAGE_COLUMNS),
+        ]
+        for s in result["stages"]
+    ]
+    criteria_rows = []
     for name, c in result["criteria"].items():
         o, r = c["shipped"], c["rebuilt"]
         got = "not run" if r is None else f"{r['value']:.3f} ({'met' if r['passed'] else 'missed'})"
-        lines.append(f"| {name} | {o['op']} {o['threshold']} | {o['value']:.3f} | {got} |")
+        criteria_rows.append([name, f"{o['op']} {o['threshold']}", f"{o['value']:.3f}", got])
+    w = result["wall_clock_s"]
+    lines = [
+        *markdown_table(["stage", *(h for h, _, _ in STAGE_COLUMNS)], stage_rows),
+        "",
+        "Each cell: rebuilt / shipped. Training time, the stages above: "
+        f"{w['rebuilt'] / 3600:.2f} h rebuilt, {w['shipped'] / 3600:.2f} h shipped.",
+        "",
+        *markdown_table(["criterion", "threshold", "shipped", "rebuilt"], criteria_rows),
+    ]
     if result["criteria_met"] is not None:
         met, total = result["criteria_met"], result["criteria_total"]
         lines.append(f"\nRebuilt: {met} of {total} criteria met.")

@@ -21,6 +21,8 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+from embodyrl.reports.tables import markdown_table
+
 ROOT = Path(__file__).resolve().parents[2]
 RESULTS = Path(__file__).resolve().parent / "results"
 RUNS = ROOT / "runs" / "studies" / "base_rebuild"
@@ -64,11 +66,9 @@ def markdown(result: Mapping[str, Mapping[str, Any]]) -> str:
         return f"{v['value']:.3f}" if v["passed"] else f"**{v['value']:.3f}**"
 
     head = [f"{n} ({threshold})" for n, threshold in names.items()]
-    lines = ["| stage | " + " | ".join(head) + " |", "|---|" + "---|" * len(names)]
-    for stage, by in sorted(result.items()):
-        cells = [f"{cell(by['rebuilt'][n])} / {cell(by['shipped'][n])}" for n in names]
-        lines.append(f"| {stage} | " + " | ".join(cells) + " |")
-    return "\n".join(lines)
+    rows = [[stage, *(f"{cell(by['rebuilt'][n])} / {cell(by['shipped'][n])}" for n in names)]
+            for stage, by in sorted(result.items())]  # fmt: skip
+    return "\n".join(markdown_table(["stage", *head], rows))
 
 
 def main(argv: list[str] | None = None) -> dict[str, Any]:
