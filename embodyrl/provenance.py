@@ -11,17 +11,28 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+#: Folders whose untracked files change what runs (code and configs). An untracked file
+#: elsewhere (a new artifact being evaluated, whose weights the results name by hash, or a
+#: note) does not make the tree dirty; a changed tracked file anywhere does.
+CODE_PATHS = ("embodyrl", "recipes", "configs", "benchmarks", "experiments")
+
 
 def git_commit() -> str:
-    """The current commit hash (with ``-dirty`` when the tree has changes), or ``unknown``."""
+    """The current commit hash, with ``-dirty`` when the code that runs differs from it (a
+    tracked file changed, or an untracked file in ``CODE_PATHS``), or ``unknown``."""
     try:
-        sha = subprocess.run(
-            ["git", "rev-parse", "HEAD"], capture_output=True, text=True, check=True
-        ).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain"], capture_output=True, text=True)
-        return sha + ("-dirty" if dirty.stdout.strip() else "")
+        sha = _git("rev-parse", "HEAD")
+        changed = _git("status", "--porcelain", "--untracked-files=no")
+        untracked_code = _git(
+            "ls-files", "--others", "--exclude-standard", "--", *(f":(top){p}" for p in CODE_PATHS)
+        )
+        return sha + ("-dirty" if changed or untracked_code else "")
     except (OSError, subprocess.CalledProcessError):
         return "unknown"
+
+
+def _git(*args: str) -> str:
+    return subprocess.run(["git", *args], capture_output=True, text=True, check=True).stdout.strip()
 
 
 def machine() -> dict[str, Any]:
