@@ -142,7 +142,7 @@ def test_manager_prunes_tracks_latest_and_clears_stale_temps(tmp_path):
     (tmp_path / "latest.pt").write_bytes(b"")  # a damaged latest: the newest valid one loads
     (tmp_path / "ckpt_000004.pt").write_bytes(b"garbage")
     assert manager.load_latest()["it"] == 3
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="keep_last must be >= 1 or None, got 0"):
         CheckpointManager(tmp_path, keep_last=0)
 
 

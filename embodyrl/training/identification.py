@@ -91,9 +91,20 @@ def identification_config(
     if common and "seed" in common:
         spec["seed"] = common["seed"]
     cfg = IdentificationConfig(**spec)
-    hydra_compose("collect", [*cfg.collect, "out_dir=checked"])
-    hydra_compose("adapter_sweep", _train_overrides(cfg, "checked"))
+    _composes("experiment.collect", cfg.collect, "collect", [*cfg.collect, "out_dir=checked"])
+    _composes("experiment.train", cfg.train, "adapter_sweep", _train_overrides(cfg, "checked"))
     return cfg
+
+
+def _composes(key: str, value: list[str], recipe: str, overrides: list[str]) -> None:
+    """Compose ``recipe`` with ``overrides``; an override it refuses is a ValueError naming
+    the experiment key and its value."""
+    from hydra.errors import HydraException
+
+    try:
+        hydra_compose(recipe, overrides)
+    except HydraException as e:
+        raise ValueError(f"{key}={value!r}: recipes/{recipe}.py refuses it: {e}") from None
 
 
 def _train_overrides(cfg: IdentificationConfig, dataset: str | Path) -> list[str]:

@@ -119,9 +119,17 @@ def test_sweeps_smoke_reports_s_rel_per_point(tmp_path):
     _, results, paths = run("sweeps", tmp_path)
     assert set(results) == {"fr_leg_0.1", "trunk_mass_5"} and paths[-1].name == "sweeps.png"
     tables = json.loads((tmp_path / "results.json").read_text())
-    point = tables["s_rel"]["fr_leg_0.1"]["explicit"]
-    assert point["status"] in ("gap", "no gap", "oracle below")
-    assert (point["s_rel"] is None) == (point["status"] != "gap")
+    rows = results["fr_leg_0.1"]
+    model, oracle, na = rows["explicit"], rows["oracle"], rows["no_adaptation"]
+    point = tables["s_rel"]["fr_leg_0.1"]["explicit"]  # recomputed here from the written rows
+    if oracle["return_ci_low"] > na["return_ci_high"]:
+        gap = (model["return"] - na["return"]) / (oracle["return"] - na["return"])
+        assert point["status"] == "gap" and point["s_rel"] == pytest.approx(gap)
+    else:
+        below = oracle["return_ci_high"] < na["return_ci_low"]
+        assert point["status"] == ("oracle below" if below else "no gap")
+        assert point["s_rel"] is None
+    assert point["return"] == model["return"]
     assert set(tables["s_rel_means"]) == {"fr_leg", "trunk_mass"}
 
 

@@ -9,9 +9,10 @@ import json
 import pytest
 import torch
 from tensordict import TensorDict
+from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from embodyrl import zoo
-from embodyrl.keys import HISTORY, HISTORY_MASK, LOC
+from embodyrl.keys import HISTORY, HISTORY_MASK
 from embodyrl.modules.export import MeanAction, example_inputs, load_exported, write_export
 from recipes.export_program import main as export_recipe
 
@@ -23,11 +24,14 @@ def adaptive():
 
 
 def test_mean_action_is_the_actors_deterministic_action(adaptive):
+    """Against the whole ProbabilisticActor run as a user runs it, not the module it wraps."""
     x = example_inputs(adaptive, 3)
-    td = dict(zip(adaptive.in_keys, x, strict=True))
-    with torch.no_grad():
-        out = adaptive.module[0](TensorDict(td, batch_size=[3]))
-        assert torch.equal(MeanAction(adaptive)(*x), out.get(LOC))
+    td = TensorDict(dict(zip(adaptive.in_keys, x, strict=True)), batch_size=[3])
+    with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
+        action = adaptive(td).get("action")
+        mean = MeanAction(adaptive)(*x)
+    assert mean.shape == (3, 12)
+    torch.testing.assert_close(mean, action, atol=1e-5, rtol=0)
     assert adaptive.in_keys[:2] == [HISTORY, HISTORY_MASK]
 
 

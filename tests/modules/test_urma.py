@@ -209,7 +209,7 @@ def test_keep_latent_and_tanh_normal():
     assert torch.isfinite(out["action_log_prob"]).all()
     latent_actor = make_latent_actor(actor)
     assert latent_actor.module[-1].distribution_class is actor.module[-1].distribution_class
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="distribution 'beta'; use 'normal' or 'tanh_normal'"):
         make_urma_actor(SMALL, distribution="beta")
 
 

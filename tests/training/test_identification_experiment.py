@@ -15,11 +15,12 @@ import yaml
 
 from embodyrl.eval.paper.suite import planned
 from embodyrl.paths import config_dir
-from embodyrl.reports.adapter_sweep import PAPER_TABLE_I
 from embodyrl.training.identification import KIND, identification_config
 
 ROOT = Path(__file__).resolve().parents[2]
 ENCODERS = ["lstm", "gru", "mlp", "transformer"]
+#: The paper's Table I (validation MSE), typed from the paper, not read from the package.
+PAPER_TABLE_I_TYPED = {"mlp": 2.53e-2, "gru": 2.28e-2, "lstm": 2.02e-2, "transformer": 2.39e-2}
 
 
 def spec() -> dict:
@@ -46,7 +47,7 @@ def test_smoke_collects_trains_every_encoder_on_one_budget_and_a_rerun_trains_no
     rows = list(csv.DictReader((tmp_path / "table.csv").read_text().splitlines()))
     assert [r["variant"] for r in rows] == ENCODERS
     for r in rows:
-        assert float(r["paper_table_i"]) == PAPER_TABLE_I[r["encoder"]]
+        assert float(r["paper_table_i"]) == PAPER_TABLE_I_TYPED[r["encoder"]]
         assert float(r["val_rmse_all_norm"]) > 0 and r["window"] == "20"  # Table I: T = 20
         assert float(r["width_rmse_reaching"]) > 0 and float(r["mass_rmse_kg"]) > 0
     assert (tmp_path / "encoders.png").stat().st_size > 1000
@@ -80,9 +81,9 @@ def test_bad_settings_name_the_key_and_the_value(change, words):
 
 
 def test_an_override_the_recipes_do_not_know_is_refused_before_any_work(tmp_path):
-    with pytest.raises(Exception, match="nope"):
+    with pytest.raises(ValueError, match=r"experiment.train=\['nope=1'\].*nope"):
         identification_config({**spec(), "train": ["nope=1"]})
-    with pytest.raises(Exception, match="trajectorie"):
+    with pytest.raises(ValueError, match=r"experiment.collect=\['trajectorie=3'\].*trajectorie"):
         identification_config({**spec(), "collect": ["trajectorie=3"]})
     cmd = [sys.executable, "recipes/evaluate.py", "experiment=identification", "size=smoke",
            f"out_dir={tmp_path}", "experiment.budget.max_steps=-5"]  # fmt: skip
