@@ -5,7 +5,8 @@ actor) read named keys; :class:`MeanAction` takes them as positional tensors in 
 :attr:`MeanAction.in_keys` and returns the distribution's mean (``loc``: the deterministic
 action an evaluation runs). :func:`export_mean_action` traces it with ``torch.export`` (batch
 size dynamic), :func:`save_exported` / :func:`load_exported` write and read the ``.pt2`` file
-(no pickled code is run when it is read).
+(an archive that would run code when read or called is refused first:
+:mod:`embodyrl.modules.program_check`).
 
     actor, _ = zoo.load_adaptive_policy("base_policy", "adapter_explicit")
     program = export_mean_action(actor)
@@ -23,6 +24,7 @@ from torch import nn
 
 from embodyrl.keys import BODY_STATE, HISTORY, HISTORY_MASK, JOINT_STATE, LOC
 from embodyrl.modules.adapters import Adapter, go2_structure
+from embodyrl.modules.program_check import check_program_archive
 from embodyrl.modules.urma import URMAActorCore
 
 __all__ = [
@@ -119,7 +121,10 @@ def save_exported(program: torch.export.ExportedProgram, path: str | Path) -> Pa
 
 
 def load_exported(path: str | Path) -> nn.Module:
-    """The exported program at ``path`` as a callable module."""
+    """The exported program at ``path`` as a callable module, after
+    :func:`~embodyrl.modules.program_check.check_program_archive` has found nothing in it
+    that reading or calling it would run as code."""
+    check_program_archive(path)
     return torch.export.load(Path(path)).module()
 
 
