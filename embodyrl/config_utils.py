@@ -48,6 +48,19 @@ def dataclass_from_dict(cls: type[T], values: Mapping[str, Any] | None, where: s
     return cls(**kwargs)
 
 
+def refuse_unknown_keys(cfg: Mapping[str, Any], declared: Mapping[str, Any], recipe: str) -> None:
+    """Refuse top-level keys of ``cfg`` that the recipe's own config (``declared``, composed
+    with no overrides) does not have, such as ``+trails=10``: a ``ValueError`` naming them,
+    their values and the keys the recipe has."""
+    allowed = sorted(set(declared) - {"hydra"})
+    unknown = sorted(set(cfg) - set(allowed) - {"hydra"})
+    if unknown:
+        given = ", ".join(f"{k}={cfg[k]!r}" for k in unknown)
+        raise ValueError(
+            f"unknown config keys {unknown} ({given}); recipes/{recipe}.py has {allowed}"
+        )
+
+
 SIZES = ("full", "smoke")
 
 

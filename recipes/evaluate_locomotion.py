@@ -32,7 +32,7 @@ import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
-from embodyrl.config_utils import dataclass_from_dict, to_plain
+from embodyrl.config_utils import dataclass_from_dict, refuse_unknown_keys, to_plain
 from embodyrl.eval.checks import (
     check_condition_envs,
     check_criteria_spec,
@@ -68,6 +68,7 @@ from embodyrl.reports.tables import (
 )
 from embodyrl.tasks.band import EvaluationBand
 from embodyrl.tasks.criteria import named_criteria
+from embodyrl.training.pipeline import hydra_compose
 
 
 def _headline(condition: str, description: str, s: dict) -> str:
@@ -86,6 +87,9 @@ def _headline(condition: str, description: str, s: dict) -> str:
 @hydra.main(config_path="../configs", config_name="evaluate_locomotion", version_base="1.3")
 def main(cfg: DictConfig) -> None:
     # checkpoint=base_policy: the shipped file, with its card's conditions and criteria
+    refuse_unknown_keys(
+        to_plain(cfg), hydra_compose("evaluate_locomotion", []), "evaluate_locomotion"
+    )
     overrides = HydraConfig.get().overrides.task
     cfg = OmegaConf.create(card_defaults(to_plain(cfg), overrides))
     policy, state = load_policy(cfg.checkpoint)

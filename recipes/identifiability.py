@@ -19,14 +19,17 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 
+from embodyrl.config_utils import refuse_unknown_keys, to_plain
 from embodyrl.eval.conditions import as_conditions
 from embodyrl.eval.identifiability import identifiability
 from embodyrl.io import atomic_write
 from embodyrl.reports.identifiability import identifiability_lines
+from embodyrl.training.pipeline import hydra_compose
 
 
 @hydra.main(config_path="../configs", config_name="identifiability", version_base="1.3")
 def main(cfg: DictConfig) -> None:
+    refuse_unknown_keys(to_plain(cfg), hydra_compose("identifiability", []), "identifiability")
     out_dir = Path(cfg.out_dir) if cfg.out_dir else Path(HydraConfig.get().runtime.output_dir)
     bodies = OmegaConf.to_container(cfg.bodies, resolve=True)
     total = 2 * len(as_conditions([cfg.reference, *bodies])) - 1  # rollouts, then classifiers
