@@ -68,6 +68,7 @@ from embodyrl.reports.tables import (
 )
 from embodyrl.tasks.band import EvaluationBand
 from embodyrl.tasks.criteria import named_criteria
+from embodyrl.training.config import check_int
 from embodyrl.training.pipeline import hydra_compose
 
 
@@ -97,6 +98,11 @@ def main(cfg: DictConfig) -> None:
     band = None if cfg.band is None else dataclass_from_dict(EvaluationBand, cfg.band, "band")
     rule = dataclass_from_dict(FailureRule, cfg.failure, "failure")
     conditions = named_conditions("eval_conditions", cfg.eval_conditions)
+    if not conditions:
+        raise ValueError("eval_conditions=[] is not allowed: name at least one condition or set")
+    for key, minimum, optional in (("trials", 1, False), ("seed", 0, False),
+                                   ("num_steps", 1, True), ("video_steps", 1, False)):  # fmt: skip
+        check_int(key, cfg[key], minimum, optional)
     video_conditions = named_conditions("videos", cfg.videos)
     check_condition_envs("eval_conditions", conditions, env_cfg, band)
     check_condition_envs("videos", video_conditions, env_cfg, band)

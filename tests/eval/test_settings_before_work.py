@@ -63,6 +63,9 @@ def test_the_ppo_recipe_refuses_the_condition_before_training(tmp_path):
         ("criteria={nominal: {survival: high}}", "criteria.nominal.survival='high'"),
         ("criteria=walking", "condition set 'walking' has no criteria"),
         (f"eval_conditions=[{FAST}]", "condition 'sprint' is not allowed"),
+        ("eval_conditions=[]", "eval_conditions=[] is not allowed: name at least one"),
+        ("video_steps=0", "video_steps=0: allowed an integer >= 1"),
+        ("seed=abc", "seed='abc': allowed an integer >= 0"),
     ],
 )
 def test_the_evaluator_refuses_bad_settings_before_evaluating(tmp_path, override, message):
