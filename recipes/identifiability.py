@@ -20,6 +20,7 @@ from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 
 from embodyrl.config_utils import refuse_unknown_keys, to_plain
+from embodyrl.eval.checks import check_output_dir
 from embodyrl.eval.conditions import as_conditions
 from embodyrl.eval.identifiability import identifiability
 from embodyrl.io import atomic_write
@@ -31,6 +32,7 @@ from embodyrl.training.pipeline import hydra_compose
 def main(cfg: DictConfig) -> None:
     refuse_unknown_keys(to_plain(cfg), hydra_compose("identifiability", []), "identifiability")
     out_dir = Path(cfg.out_dir) if cfg.out_dir else Path(HydraConfig.get().runtime.output_dir)
+    check_output_dir("out_dir", out_dir)
     bodies = OmegaConf.to_container(cfg.bodies, resolve=True)
     total = 2 * len(as_conditions([cfg.reference, *bodies])) - 1  # rollouts, then classifiers
     with tqdm(total=total, desc="identifiability", unit="stage") as bar:

@@ -105,11 +105,15 @@ def window_features(
     return per_step[:, ends[:, None] + offsets].flatten(-2)  # [N, W, window, F] -> [N, W, window*F]
 
 
+#: Of each side's trials, the share that trains the probe (the rest are held out).
+TRAIN_FRACTION = 0.75
+
+
 def probe_accuracy(
     positive: torch.Tensor,
     negative: torch.Tensor,
     *,
-    train_fraction: float = 0.75,
+    train_fraction: float = TRAIN_FRACTION,
     iterations: int = 600,
     seed: int = 0,
 ) -> dict[str, float]:
@@ -215,6 +219,17 @@ def identifiability(
         raise ValueError(f"feature_sets {unknown}: use some of {list(FEATURE_SETS)}")
     if not 0 <= skip < steps:
         raise ValueError(f"skip={skip} must be in [0, steps={steps})")
+    bad = [w for w in windows if isinstance(w, bool) or not isinstance(w, int)
+           or not 1 <= w <= steps - skip]  # fmt: skip
+    if bad or not windows:
+        raise ValueError(
+            f"windows={list(windows)}: each an integer in [1, steps - skip = {steps - skip}]"
+        )
+    if isinstance(stride, bool) or not isinstance(stride, int) or stride < 1:
+        raise ValueError(f"stride={stride!r} must be an integer >= 1")
+    n_train = int(trials * TRAIN_FRACTION) if isinstance(trials, int) else 0
+    if not 1 <= n_train < trials:
+        raise ValueError(f"trials={trials!r}: at least 2, so 3/4 train and 1 trial is held out")
     ref, *conds = as_conditions([reference, *conditions])
     if not conds:
         raise ValueError("conditions=[]: give at least one condition to tell from the reference")

@@ -138,6 +138,27 @@ def test_identifiability_rows_and_refusals(checkpoint):
         identifiability(checkpoint.parent / "missing.pt", ["fl_locked"])
 
 
+@pytest.mark.parametrize(
+    "change, message",
+    [
+        ({"windows": (0,)}, r"windows=\[0\]: each an integer in \[1, steps - skip = 10\]"),
+        ({"windows": (11,)}, r"windows=\[11\]"),
+        ({"windows": ()}, r"windows=\[\]"),
+        ({"stride": 0}, r"stride=0 must be an integer >= 1"),
+        ({"trials": 1}, r"trials=1: at least 2"),
+    ],
+)
+def test_bad_windows_stride_or_trials_are_refused_before_any_rollout(
+    checkpoint, monkeypatch, change, message
+):
+    import embodyrl.eval.identifiability as module
+
+    monkeypatch.setattr(module, "load_policy", lambda *_: pytest.fail("loaded the policy"))
+    kwargs = {"trials": 4, "steps": 12, "skip": 2, "stride": 2, "windows": (1, 3), **change}
+    with pytest.raises(ValueError, match=message):
+        identifiability(checkpoint, ["fl_locked"], **kwargs)
+
+
 def test_recipe_writes_the_json(checkpoint, tmp_path):
     out = tmp_path / "out"
     cmd = [
