@@ -51,6 +51,10 @@ BAD = [
     ("blowup.warn_rate=0", "blowup.warn_rate=0", r"number in \(0.0, 1.0\]"),
     ("blowup.fail_after=-1", "blowup.fail_after=-1", "integer >= 0"),
     ("init_from=a.pt", "init_from='a.pt'", "null when resume is given"),
+    ("model.latent_dim=-1", "model.latent_dim=-1", "an integer >= 1"),
+    ("model.mask_dim=2.5", "model.mask_dim=2.5", "an integer >= 1"),
+    ("model.core_sizes=[0]", r"model.core_sizes=\(0,\)", "a non-empty list of ints >= 1"),
+    ("model.critic_sizes=[]", r"model.critic_sizes=\(\)", "a non-empty list of ints >= 1"),
 ]
 
 

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import torch
 from tensordict.nn import TensorDictModule, TensorDictModuleBase, TensorDictSequential
@@ -62,6 +63,14 @@ VALUE_HEAD_GAIN = 1.0
 TEMPERATURE_OFFSET = 0.015
 
 
+def _check_sizes(key: str, value: Any) -> None:
+    """A layer size (an int >= 1) or a non-empty tuple of them; else a ValueError naming it."""
+    sizes = value if isinstance(value, tuple) else (value,)
+    if not sizes or any(isinstance(v, bool) or not isinstance(v, int) or v < 1 for v in sizes):
+        what = "a non-empty list of ints >= 1" if isinstance(value, tuple) else "an integer >= 1"
+        raise ValueError(f"{key}={value!r} is not allowed: use {what}")
+
+
 @dataclass
 class URMAConfig:
     """Sizes and constants of the URMA actor and critic (input sizes: the env's)."""
@@ -92,6 +101,10 @@ class URMAConfig:
     def __post_init__(self) -> None:
         self.core_sizes = tuple(self.core_sizes)
         self.critic_sizes = tuple(self.critic_sizes)
+        for name in ("joint_desc_dim", "body_desc_dim", "joint_state_dim", "body_state_dim",
+                     "privileged_dim", "latent_dim", "mask_dim", "value_dim", "decoder_hidden",
+                     "core_sizes", "critic_sizes"):  # fmt: skip
+            _check_sizes(f"model.{name}", getattr(self, name))
         if self.init_temperature <= TEMPERATURE_OFFSET:
             raise ValueError(f"init_temperature must exceed {TEMPERATURE_OFFSET}")
         if not self.log_std_min < self.log_std_max:
