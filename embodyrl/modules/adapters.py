@@ -78,7 +78,8 @@ class AdapterConfig:
             )
         if self.encoder not in ENCODERS:
             raise ValueError(f"encoder {self.encoder!r} is not one of {list(ENCODERS)}")
-        for name in ("window", "num_features", "embed_dim", "joint_layers", "heads", "latent_dim"):
+        for name in ("window", "num_features", "embed_dim", "joint_layers", "heads", "latent_dim",
+                     "temporal_layers", "head_hidden", "structure_dim"):  # fmt: skip
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
                 raise ValueError(f"adapter {name} must be an integer >= 1, got {value!r}")

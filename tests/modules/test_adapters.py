@@ -121,3 +121,13 @@ def test_explicit_columns_set_the_output_width_survive_a_checkpoint_and_are_chec
         AdapterConfig(columns=["kp", "mass"])
     with pytest.raises(ValueError, match="need distinct names"):
         AdapterConfig(columns=["kp", "kp"])
+
+
+@pytest.mark.parametrize(
+    "name, value",
+    [("window", 0), ("heads", 2.5), ("temporal_layers", 0), ("head_hidden", -3),
+     ("structure_dim", True)],
+)  # fmt: skip
+def test_every_adapter_size_must_be_a_positive_integer(name, value):
+    with pytest.raises(ValueError, match=rf"adapter {name} must be an integer >= 1, got {value!r}"):
+        AdapterConfig(**{name: value})
