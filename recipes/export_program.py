@@ -24,6 +24,7 @@ from pathlib import Path
 
 import torch
 
+from embodyrl.checkpoint import exit_on_bad_input
 from embodyrl.io import file_sha256
 from embodyrl.modules.adaptive_policy import load_adaptive_policy
 from embodyrl.modules.compiled import compile_mean_action
@@ -32,6 +33,7 @@ from embodyrl.modules.loading import load_policy
 from embodyrl.zoo import resolve
 
 
+@exit_on_bad_input
 def main(argv: list[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("policy", help="a zoo name (base_policy) or a policy checkpoint")
@@ -40,13 +42,13 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--compile", action="store_true", help="also an AOTInductor package")
     args = parser.parse_args(argv)
     torch.set_num_threads(1)  # tracing needs no threads; the machine may be shared
-    policy_file = resolve(args.policy, kind="policy")
+    policy_file = resolve(args.policy, kind="policy", key="policy")
     sources = {"policy": {"path": str(policy_file), "sha256": file_sha256(policy_file)}}
     if args.adapter == "none":
         actor, _ = load_policy(policy_file)
         name = "oracle_policy"
     else:
-        adapter_file = resolve(args.adapter, kind="adapter")
+        adapter_file = resolve(args.adapter, kind="adapter", key="adapter")
         sources["adapter"] = {"path": str(adapter_file), "sha256": file_sha256(adapter_file)}
         actor, _ = load_adaptive_policy(policy_file, adapter_file)
         name = "adaptive_policy"

@@ -142,7 +142,7 @@ def make_adaptive_env(
     ``env.rollout(steps, actor)`` or a TorchRL collector. See the module docstring."""
     if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
         raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
-    policy, adapter = resolve(policy, kind="policy"), resolve(adapter, kind="adapter")
+    policy, adapter = resolve(policy, "policy", "policy"), resolve(adapter, "adapter", "adapter")
     for what, path in (("policy", policy), ("adapter", adapter)):
         if not Path(path).is_file():
             raise FileNotFoundError(f"{what} checkpoint {str(path)!r} does not exist")

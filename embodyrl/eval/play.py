@@ -194,7 +194,7 @@ def _checkpoint(cfg: Mapping[str, Any], key: str) -> Path | None:
     if value is None and key == "adapter":
         return None
     if isinstance(value, str | os.PathLike):
-        path = resolve(value, kind="adapter" if key == "adapter" else "policy")
+        path = resolve(value, kind="adapter" if key == "adapter" else "policy", key=key)
         if path.is_file():
             return path
     raise FileNotFoundError(

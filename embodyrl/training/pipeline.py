@@ -281,7 +281,11 @@ def run_pipeline(
     run_dir.mkdir(parents=True, exist_ok=True)
     state_path = run_dir / PIPELINE_STATE
     state = _load_state(state_path, [s.name for s in stages])
-    base = str(resolve(spec["base_policy"], kind="policy")) if spec.get("base_policy") else None
+    base = (
+        str(resolve(spec["base_policy"], "policy", "pipeline.base_policy"))
+        if spec.get("base_policy")
+        else None
+    )
     overrides = [[*s.overrides, *_inputs(stages, run_dir, s, base)] for s in stages]
     configs = [compose(s.recipe, o) for s, o in zip(stages, overrides, strict=True)]  # all first
     size = [float(c.get("total_frames") or c.get("trajectories") or 1) for c in configs]

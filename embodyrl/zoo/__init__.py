@@ -100,11 +100,22 @@ def model_path(
     return path
 
 
-def resolve(name_or_path: str | os.PathLike, kind: str | None = None) -> Path:
-    """A zoo name -> its verified file; any other string is taken as a path."""
+def resolve(
+    name_or_path: str | os.PathLike, kind: str | None = None, key: str | None = None
+) -> Path:
+    """A zoo name -> its verified file; any other string is taken as a path, which must
+    exist (a ``FileNotFoundError`` naming the setting ``key``, the value and the zoo's
+    models otherwise: a typo'd name)."""
     if isinstance(name_or_path, str) and name_or_path in MODELS:
         return model_path(name_or_path, kind=kind)
-    return Path(name_or_path)
+    path = Path(name_or_path)
+    if not path.exists():
+        names = sorted(n for n, e in MODELS.items() if kind is None or e.kind == kind)
+        given = f"{key}={str(name_or_path)!r}" if key else repr(str(name_or_path))
+        raise FileNotFoundError(
+            f"{given} is neither a shipped {kind or 'model'} {names} nor a file"
+        )
+    return path
 
 
 def load_policy(name: str, root: str | os.PathLike | None = None):

@@ -67,3 +67,20 @@ def test_the_recipe_exports_the_oracle_policy_by_name(tmp_path):
     assert json.loads((tmp_path / "oracle_policy.json").read_text())["sources"]["policy"]["sha256"]
     assert info["max_abs_diff"] <= 1e-5
     assert info["inputs"][0]["key"] == ["embodiment", "joint_description"]
+
+
+@pytest.mark.parametrize(
+    "args, start, named",
+    [
+        (["base_polic", "none"], "error: policy='base_polic' is neither a shipped policy [",
+         "'base_policy'"),
+        (["base_policy", "adapter_explict"],
+         "error: adapter='adapter_explict' is neither a shipped adapter [", "'adapter_explicit'"),
+    ],
+)  # fmt: skip
+def test_the_recipe_ends_a_typod_model_name_on_one_error_line(tmp_path, args, start, named):
+    with pytest.raises(SystemExit) as e:
+        export_recipe([*args, str(tmp_path)])
+    assert str(e.value).startswith(start) and str(e.value).endswith("] nor a file")
+    assert named in str(e.value) and "\n" not in str(e.value)
+    assert list(tmp_path.iterdir()) == []

@@ -9,10 +9,13 @@ from pathlib import Path
 
 import pytest
 import torch
+from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from embodyrl import zoo
+from embodyrl.eval.adaptive_env import make_adaptive_env
 from embodyrl.inference import is_inference
 from embodyrl.io import file_sha256
+from embodyrl.keys import ESTIMATE
 
 ROOT = Path(__file__).resolve().parents[2]
 SHIPPED = {"nominal_policy", "base_policy", "adapter_explicit", "adapter_latent"}
@@ -50,6 +53,13 @@ def test_load_policy_and_adapter_by_name():
 def test_shipped_adapters_compose_with_the_shipped_base_policy(adapter):
     actor, states = zoo.load_adaptive_policy("base_policy", adapter)
     assert states["adapter"]["base_policy"]["sha256"] == zoo.MODELS["base_policy"].sha256
+    env = make_adaptive_env("base_policy", adapter, "fr_leg_0.1", num_envs=3, nthread=1).env
+    with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
+        td = env.rollout(5, actor, break_when_any_done=False)
+    assert td["action"].shape == (3, 5, 12) and torch.isfinite(td["action"]).all()
+    estimate = td.get(ESTIMATE)  # the adapter's output, which the URMA core read
+    assert torch.isfinite(estimate.get("body_description")).all()
+    assert not torch.equal(td["action"][:, 0], td["action"][:, -1])  # the robot is acted on
 
 
 def test_unknown_name_wrong_kind_and_changed_file_are_refused(tmp_path):
@@ -85,3 +95,11 @@ def test_artifacts_stay_within_budget():
     folders = {p.relative_to(ROOT / "artifacts").parts[0] for p in files}
     assert folders <= SHIPPED | {"paper_eval", "benchmarks"}  # models, results, speed records
     assert all(p.stat().st_size <= 1_000_000 for p in files if p.suffix == ".gif")
+
+
+def test_a_name_that_is_neither_a_model_nor_a_file_names_the_zoo():
+    with pytest.raises(FileNotFoundError) as e:
+        zoo.resolve("base_polcy", kind="policy", key="checkpoint")
+    assert str(e.value).startswith("checkpoint='base_polcy' is neither a shipped policy [")
+    assert "'base_policy'" in str(e.value) and "adapter_explicit" not in str(e.value)
+    assert zoo.resolve(__file__) == Path(__file__)  # an existing file is taken as it is

@@ -117,19 +117,21 @@ class Setup:
 
 def make_setup(cfg: ExperimentConfig) -> Setup:
     """Load the base policy and the adapters the models need (zoo names or files)."""
-    policy_file = resolve(cfg.policy, kind="policy")
+    policy_file = resolve(cfg.policy, kind="policy", key="experiment.policy")
     policy, state = load_policy(policy_file)
     env_cfg = state["config"].get("env")
     band = None if cfg.band is None else EvaluationBand(**cfg.band)
     adaptive, sources = {}, {"policy": str(policy_file)}
     for model in ("explicit", "latent"):
         if model in cfg.models:
-            adapter_file = resolve(cfg.adapters[model], kind="adapter")
+            adapter_file = resolve(
+                cfg.adapters[model], kind="adapter", key=f"experiment.adapters.{model}"
+            )
             adaptive[model], _ = load_adaptive_probe(policy_file, adapter_file, env_cfg)
             sources[model] = str(adapter_file)
     setup = Setup(cfg, policy, env_cfg, band, adaptive, sources)
     if "implicit" in cfg.models and cfg.implicit is not None:
-        implicit_file = resolve(cfg.implicit, kind="policy")
+        implicit_file = resolve(cfg.implicit, kind="policy", key="experiment.implicit")
         setup.implicit, implicit_state = load_policy(implicit_file)
         if not is_implicit(setup.implicit):
             raise ValueError(
