@@ -89,6 +89,8 @@ def test_init_from_an_inference_checkpoint_trains_on(trained, tmp_path):
     assert all(torch.equal(before[k], v) for k, v in load_checkpoint(path)["actor"].items())
     trainer.train()
     assert trainer.counters["frames"] == 64
+    after = trainer.actor.state_dict()
+    assert any(not torch.equal(before[k], after[k]) for k in before)  # it trained on them
 
 
 def test_adapter_is_repointed_at_the_policy_it_was_converted_with(trained, tmp_path):

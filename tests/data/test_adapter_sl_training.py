@@ -66,15 +66,17 @@ def test_smoke_run_logs_group_rmse_and_keeps_a_loadable_best_checkpoint(
     assert state["step"] == result["step"]
 
 
-def test_the_gains_preset_learns_the_pd_gains_as_two_more_groups(tiny_dataset, tmp_path):
+def test_the_gains_preset_estimates_the_pd_gains_as_two_more_groups(tiny_dataset, tmp_path):
     train_adapter(cfg(tiny_dataset, "+adapter_sl@_global_=gains"), tmp_path)
     adapter, _ = load_adapter(tmp_path / "best.pt")
     assert adapter.module.cfg.columns == (
         "nominal", "torque_limit", "kp", "kd", "range_min", "range_max"
     )  # fmt: skip
-    logged = rows(tmp_path)[-1]
+    first, last = rows(tmp_path)[0], rows(tmp_path)[-1]
     for group in ("kp", "kd", "range_min", "trunk_mass"):
-        assert float(logged[f"val/rmse_{group}_norm"]) > 0
+        assert float(last[f"val/rmse_{group}_norm"]) > 0
+    # learned, not only logged: Kp's error falls (Kd's does not move on 10 trajectories)
+    assert float(last["val/rmse_kp_norm"]) < float(first["val/rmse_kp_norm"])
     # the normalisers are the dataset's own gains: the Go2's Kp / KP_SCALE on average
     kp = adapter.module.joint_mean[:, 2] * KP_SCALE
     assert torch.all((kp > 0.5 * go2.KP) & (kp < 1.5 * go2.KP))

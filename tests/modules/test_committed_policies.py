@@ -21,7 +21,7 @@ FOLDERS = {"ppo_urma_nominal": "nominal_policy"}
 
 
 @pytest.mark.parametrize("name", sorted(FOLDERS))
-def test_committed_policy_actions_are_bit_identical(name):
+def test_committed_policy_actions_match_the_recorded_ones_to_float32_rounding(name):
     policy, _ = load_policy(ROOT / "artifacts" / FOLDERS[name] / "policy.pt")
     obs = TensorDict(FIXTURE["observations"], batch_size=[48])
     with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
