@@ -71,14 +71,23 @@ def test_noise_has_the_configured_std_on_each_signal():
 
 
 def test_noise_never_reaches_privileged_or_physics_state():
-    env = Go2Env(num_envs=8, seed=0, cfg=noisy_cfg())
-    td = env.reset()
-    td = env.step(td.set("action", torch.zeros(8, J)))["next"]
-    truth = env.physics_state()
-    lin_vel = td["privileged"][:, :3] / env.cfg.obs_scales.lin_vel
+    """A noisy env and a noise-free twin (same seed, same actions) hold bit-equal physics and
+    privileged observations while their measured joint states differ."""
+    noisy, clean = (Go2Env(num_envs=8, seed=0, cfg=c) for c in (noisy_cfg(), Go2EnvConfig()))
+    tds = [env.reset() for env in (noisy, clean)]
+    actions = 0.3 * torch.randn(3, 8, J, generator=torch.Generator().manual_seed(1))
+    for action in actions:
+        tds = [
+            env.step(td.set("action", action))["next"]
+            for env, td in zip((noisy, clean), tds, strict=True)
+        ]
+        assert torch.equal(noisy.sim.qpos, clean.sim.qpos)
+        assert torch.equal(noisy.sim.qvel, clean.sim.qvel)
+        assert torch.equal(tds[0]["privileged"], tds[1]["privileged"])
+        assert not torch.equal(tds[0]["joint_state"], tds[1]["joint_state"])
+    lin_vel = tds[0]["privileged"][:, :3] / noisy.cfg.obs_scales.lin_vel
+    truth = noisy.physics_state()
     torch.testing.assert_close(lin_vel, truth["base_lin_vel_body"], rtol=1e-5, atol=1e-6)
-    torch.testing.assert_close(td["privileged"][:, 3:4], truth["height"], rtol=0, atol=0)
-    torch.testing.assert_close(truth["joint_pos"], env.sim.qpos[:, 7:], rtol=0, atol=0)
 
 
 def test_noise_is_reproducible_from_the_seed():

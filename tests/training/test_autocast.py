@@ -114,6 +114,7 @@ def test_auto_reads_cpuinfo_as_utf8_text(monkeypatch, tmp_path):
 
     def redirected(path, *args, **kwargs):
         assert path == "/proc/cpuinfo"
+        assert kwargs.get("encoding") == "utf-8", (args, kwargs)  # not the locale's encoding
         return real_open(info, *args, **kwargs)
 
     monkeypatch.setattr(autocast_mod, "open", redirected, raising=False)
