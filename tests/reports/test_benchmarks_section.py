@@ -4,6 +4,8 @@ subsection per file, its rows as a table, each target with its verdict."""
 from __future__ import annotations
 
 import json
+import os
+from pathlib import Path
 
 from embodyrl.reports.benchmarks import benchmark_lines, target, write_record
 
@@ -53,5 +55,10 @@ def test_a_written_record_names_this_machine_and_renders(tmp_path):
     path = write_record(tmp_path / "kept" / "env.json", rows, [check], name="env")
     record = json.loads(path.read_text())
     assert record["rows"] == rows and record["targets"][0]["met"] is False
-    assert record["machine"]["cores"] >= 1 and isinstance(record["machine"]["avx2"], bool)
+    assert record["machine"]["cores"] == os.cpu_count()  # this machine, read when written
+    info = Path("/proc/cpuinfo")
+    lines = info.read_text(encoding="utf-8").splitlines() if info.is_file() else []
+    models = [line.split(":", 1)[1].strip() for line in lines if line.startswith("model name")]
+    if models:  # Linux: the CPU model is this machine's
+        assert record["machine"]["cpu"] == models[0]
     assert "| 1,024 | 13,035 | 17,220 | 0.757 |" in "\n".join(benchmark_lines(tmp_path / "kept"))
