@@ -13,7 +13,9 @@ from PIL import Image
 
 from embodyrl.eval import video as video_mod
 from embodyrl.eval.conditions import make_condition_env, record_condition_videos
+from embodyrl.eval.rollout import PROBE, run_trials
 from embodyrl.eval.video import record_episode
+from embodyrl.keys import NEXT
 from embodyrl.modules import URMAConfig, make_urma_actor
 from embodyrl.tasks.factory import make_env
 
@@ -63,6 +65,14 @@ def test_frames_follow_the_chosen_env(fake_renderer):
         env, policy_for(env), num_steps=9, env_index=2, every=2, width=4, height=3
     )
     assert frames.shape == (5, 3, 4, 3)  # steps 0, 2, 4, 6, 8
+    twin = make_env(3, seed=0)  # the same episode again, every env's trunk position read out
+    traj = run_trials(twin, policy_for(twin), 9)
+    trunk = [
+        torch.cat([traj[i]["start", "base_pos"][None], traj[i]["steps", NEXT, PROBE, "base_pos"]])
+        [:-1:2].numpy().astype(np.float32) for i in range(3)
+    ]  # fmt: skip
+    assert np.array_equal(frames[:, 0, 0], trunk[2])  # env 2's trunk, not env 0's
+    assert not np.array_equal(frames[:, 0, 0], trunk[0])
     heights = frames[:, 0, 0, 2]
     assert abs(heights[0] - 0.28) < 0.05  # starts standing
     assert not np.allclose(frames[0], frames[-1])  # the robot moved
