@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 
 import pytest
+import torch
 
 from experiments.checkpoint_selection.candidates import (
     candidate_label,
@@ -123,11 +124,19 @@ def test_recipe_selects_writes_and_resumes(tmp_path):
     done = run_selection(out)
     assert done.returncode == 0, done.stderr[-2000:]
     summary = json.loads((out / "selection.json").read_text())
-    assert [c["label"] for c in summary["candidates"]] == [
-        "nominal_policy@" + summary["candidates"][0]["label"].split("@")[1],
-        "base_policy@" + summary["candidates"][1]["label"].split("@")[1],
+    files = [ROOT / "artifacts" / name / "policy.pt" for name in ("nominal_policy", "base_policy")]
+    iterations = [torch.load(f, weights_only=True)["counters"]["iteration"] for f in files]
+    labels = [f"nominal_policy@{iterations[0]}", f"base_policy@{iterations[1]}"]
+    assert [c["label"] for c in summary["candidates"]] == labels
+    # the rule applied again to the candidates' written evaluations picks the same one
+    written = [json.loads((out / "candidates" / f"{label}.json").read_text()) for label in labels]
+    hard = ["fl_locked", "payload_7kg"]
+    scores = [score_candidate(label, "-", i, ev["results"], ev["criteria"], hard)
+              for label, i, ev in zip(labels, iterations, written, strict=True)]  # fmt: skip
+    assert summary["selected"]["label"] == select(scores).label
+    assert [c["criteria_passed"] for c in summary["candidates"]] == [
+        sum(v["passed"] for v in ev["criteria"].values()) for ev in written
     ]
-    assert summary["selected"]["label"] in {c["label"] for c in summary["candidates"]}
     assert summary["protocol"]["seed"] == 2027 and summary["protocol"]["trials"] == 2
     assert (out / "selection.png").stat().st_size > 0
     lines = "\n".join(selection_lines(summary))
