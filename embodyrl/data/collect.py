@@ -114,8 +114,9 @@ class CollectConfig:
                 "a mapping of terms or null (the base policy's training terms)"
             )
         for name in ("trajectories", "steps", "num_envs", "batch_steps"):
-            if int(getattr(self, name)) < 1:
-                raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
 
 
 def training_setup(policy_state: Mapping[str, Any], cfg: CollectConfig) -> tuple[dict, dict]:
@@ -157,7 +158,7 @@ class Collection:
     def __init__(self, cfg: CollectConfig) -> None:
         self.cfg = cfg
         self.root = Path(cfg.out_dir)
-        self.grid = CollectionGrid(**cfg.grid)
+        self.grid = dataclass_from_dict(CollectionGrid, cfg.grid, "grid")
         policy, state = load_policy(cfg.base_policy)
         encoder, core = split_actor(policy)
         self.encoder, self.latent_dim = encoder.module, core.module.cfg.latent_dim

@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from embodyrl.embodiment.terms import fixed_tensor
 from embodyrl.robots.go2 import constants as go2
 
 
@@ -50,6 +51,12 @@ class CollectionGrid:
         for leg in self.legs:
             if leg not in go2.LEG_NAMES:
                 raise ValueError(f"unknown leg {leg!r}; legs: {list(go2.LEG_NAMES)}")
+        try:  # the trunk mass must stay within the term's own range
+            fixed_tensor("trunk_mass_offset", list(self.trunk_mass_offsets))
+        except ValueError as e:
+            raise ValueError(
+                f"grid.trunk_mass_offsets={list(self.trunk_mass_offsets)}: {e}"
+            ) from None
 
     @property
     def num_embodiments(self) -> int:

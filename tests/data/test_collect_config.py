@@ -25,16 +25,34 @@ TINY_ENV = {"episode_length": 10}
     [
         ("policy", "expert", r"^policy 'expert' is not one of \['oracle', 'adaptive'\]$"),
         ("exploration", "greedy", r"^exploration 'greedy' is not one of \['deterministic', 'rand"),
-        ("trajectories", 0, r"^trajectories must be >= 1, got 0$"),
-        ("steps", 0, r"^steps must be >= 1, got 0$"),
-        ("num_envs", -2, r"^num_envs must be >= 1, got -2$"),
-        ("batch_steps", 0, r"^batch_steps must be >= 1, got 0$"),
+        ("trajectories", 0, r"^trajectories must be an integer >= 1, got 0$"),
+        ("trajectories", "abc", r"^trajectories must be an integer >= 1, got 'abc'$"),
+        ("steps", 2.5, r"^steps must be an integer >= 1, got 2.5$"),
+        ("num_envs", -2, r"^num_envs must be an integer >= 1, got -2$"),
+        ("batch_steps", 0, r"^batch_steps must be an integer >= 1, got 0$"),
         ("nuisance_terms", "narrow", r"^nuisance_terms 'narrow' is not 'band' \(the evaluation"),
     ],
 )
 def test_a_bad_config_value_is_named(field, value, message):
     with pytest.raises(ValueError, match=message):
         CollectConfig(**{field: value})
+
+
+@pytest.mark.parametrize(
+    ("grid", "message"),
+    [
+        ({"bogus": 1}, r"unknown config keys \['bogus'\] in grid \(grid.bogus=1\)"),
+        ({"trunk_mass_offsets": [-50]}, r"grid.trunk_mass_offsets=\[-50.0\]: .*\[1.0, 50.0\]"),
+        ({"joint_limit_scales": [1.5]}, r"joint-limit scale 1.5 lies outside \[0, 1\]"),
+    ],
+)
+def test_a_bad_grid_is_named_before_the_policy_loads_or_a_file_is_written(tmp_path, grid, message):
+    cfg = CollectConfig(
+        grid=grid, base_policy=str(tmp_path / "missing.pt"), out_dir=str(tmp_path / "d")
+    )
+    with pytest.raises(ValueError, match=message):  # not the missing policy's error
+        Collection(cfg)
+    assert not (tmp_path / "d").exists()
 
 
 def test_the_smallest_config_and_each_policy_and_exploration_are_allowed():
