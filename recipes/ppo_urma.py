@@ -31,6 +31,7 @@ from embodyrl.eval.conditions import DEFAULT_BAND
 from embodyrl.eval.periodic import PeriodicEvaluator
 from embodyrl.locks import FolderLock
 from embodyrl.signals import exit_code, flush_streams, say
+from embodyrl.training.config import check_int
 from embodyrl.training.next_steps import finish_message
 from embodyrl.training.pipeline import default_runners, run_pipeline
 from embodyrl.training.ppo import PPOTrainer
@@ -59,6 +60,7 @@ EVAL_SEED_OFFSET = 10_000
 def _evaluator(cfg: dict) -> PeriodicEvaluator:
     """The periodic evaluator of a run (built before its trainer: a bad eval config fails
     before the first env step)."""
+    check_int("seed", cfg["seed"], 0)  # read here before the trainer checks the rest
     evaluator = PeriodicEvaluator(cfg["eval"], cfg["env"], cfg["seed"] + EVAL_SEED_OFFSET)
     conditions = [*evaluator.conditions, evaluator.video_condition]
     check_condition_envs("eval.conditions", conditions, cfg["env"], DEFAULT_BAND)

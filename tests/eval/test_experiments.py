@@ -186,6 +186,9 @@ def test_a_bad_wandb_mode_is_refused_before_any_work(tmp_path):
         ({"conditions": []}, ["experiment.conditions=[]"]),
         ({"trails": 3}, ["unknown keys ['trails']"]),
         ({"change_at_s": -1}, ["experiment.change_at_s=-1"]),
+        ({"band": {"bogus": 1}}, ["experiment.band={'bogus': 1}", "experiment.band.bogus=1"]),
+        ({"band": {"friction": [2, 1]}}, ["experiment.band=", "band.friction=(2.0, 1.0)"]),
+        ({"band": "narrow"}, ["experiment.band='narrow'", "null or a mapping"]),
     ],
 )
 def test_bad_experiment_configs_name_the_key_and_the_value(change, words):

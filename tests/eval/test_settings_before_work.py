@@ -46,6 +46,13 @@ def test_malformed_criteria_are_named(criteria, message):
         check_criteria_spec(criteria)
 
 
+def test_the_ppo_recipe_refuses_a_seed_that_is_not_an_integer_before_anything(tmp_path):
+    out = run("ppo_urma.py", "preset=smoke", "seed=abc", f"hydra.run.dir={tmp_path / 'r'}",
+              cwd=tmp_path)  # fmt: skip
+    assert out.returncode != 0 and "seed='abc': allowed an integer >= 0" in out.stderr
+    assert "TypeError" not in out.stderr
+
+
 def test_the_ppo_recipe_refuses_the_condition_before_training(tmp_path):
     run_dir = tmp_path / "run"
     args = ["preset=smoke", "logging.wandb_mode=disabled", f"eval.conditions=[{FAST}]"]

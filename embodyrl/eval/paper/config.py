@@ -15,7 +15,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from embodyrl.config_utils import refuse_experiment_value, spec_at_size
+from embodyrl.config_utils import dataclass_from_dict, refuse_experiment_value, spec_at_size
+from embodyrl.tasks.band import EvaluationBand
 
 KINDS = ("sweeps", "abrupt", "hardware", "gaits")
 MODELS = ("no_adaptation", "explicit", "latent", "oracle", "oracle_all", "implicit")
@@ -112,6 +113,12 @@ class ExperimentConfig:
                 isinstance(self.conditions, list) and self.conditions,
                 "a non-empty list of set names, condition names or mappings",
             )
+        if self.band is not None:
+            _check("band", self.band, isinstance(self.band, Mapping), "null or a mapping")
+            try:  # unknown keys and bad ranges, named now rather than when the envs are built
+                dataclass_from_dict(EvaluationBand, self.band, "experiment.band")
+            except (TypeError, ValueError) as e:
+                raise ValueError(f"experiment.band={self.band!r} is not allowed: {e}") from None
         c = self.change_at_s
         _check(
             "change_at_s",

@@ -15,6 +15,7 @@ from typing import Any
 import torch
 from tensordict.nn import TensorDictSequential
 
+from embodyrl.config_utils import dataclass_from_dict
 from embodyrl.eval.change import summarize_split
 from embodyrl.eval.convergence import convergence_times, summarize_convergence
 from embodyrl.eval.descriptions import probe_policy
@@ -120,7 +121,7 @@ def make_setup(cfg: ExperimentConfig) -> Setup:
     policy_file = resolve(cfg.policy, kind="policy", key="experiment.policy")
     policy, state = load_policy(policy_file)
     env_cfg = state["config"].get("env")
-    band = None if cfg.band is None else EvaluationBand(**cfg.band)
+    band = None if cfg.band is None else dataclass_from_dict(EvaluationBand, cfg.band, "band")
     adaptive, sources = {}, {"policy": str(policy_file)}
     for model in ("explicit", "latent"):
         if model in cfg.models:
