@@ -20,6 +20,7 @@ from typing import Any
 from embodyrl.checkpoint import LATEST, load_checkpoint
 from embodyrl.config_utils import dataclass_from_dict
 from embodyrl.data.targets import LOSSES
+from embodyrl.modules.adapters import AdapterConfig
 from embodyrl.training.config import LoggingConfig, _fail, check_int
 from embodyrl.training.resume import check_resumable, config_for_resume
 
@@ -132,6 +133,7 @@ def check_config(cfg: Mapping[str, Any], *, unknown_keys: bool = True) -> None:
         _fail("init_from", cfg["init_from"], "null when resume is given")
     if not isinstance(cfg.get("adapter"), Mapping):
         _fail("adapter", cfg.get("adapter"), "a mapping of AdapterConfig fields")
+    dataclass_from_dict(AdapterConfig, cfg["adapter"], "adapter")  # before the data is read
     dataclass_from_dict(AdapterTrainConfig, cfg.get("train"), "train")
     dataclass_from_dict(LoggingConfig, cfg.get("logging"), "logging")
 

@@ -180,6 +180,9 @@ def test_sigkill_at_a_random_step_then_resume_equals_the_uninterrupted_run(tiny_
         ("+bogus=1", r"unknown config keys \['bogus'\] \(bogus=1\)"),
         ("logging.wandb_mode=on", r"logging\.wandb_mode='on'"),
         ("verify=maybe", r"verify='maybe'"),
+        ("adapter.encoder=foo", r"encoder 'foo' is not one of \['lstm', 'gru', 'mlp'"),
+        ("adapter.heads=0", r"adapter heads must be an integer >= 1, got 0"),
+        ("+adapter.bogus=1", r"unknown config keys \['bogus'\] in adapter \(adapter.bogus=1\)"),
     ],
 )
 def test_bad_settings_are_named_before_any_work(tiny_dataset, tmp_path, override, message):
