@@ -102,6 +102,13 @@ def lineage_entry(state: Mapping[str, Any]) -> dict[str, Any]:
     }
 
 
+def check_lineage_parent(parent: str | os.PathLike | None, key: str = "lineage_parent") -> None:
+    """A given parent (where a checkpoint's ``init_from`` lives now) must be a file: a wrong
+    path would be frozen into the lineage as a missing ancestor."""
+    if parent is not None and not Path(parent).is_file():
+        raise FileNotFoundError(f"{key}={str(parent)!r}: no such checkpoint file")
+
+
 def lineage(
     state: Mapping[str, Any], max_depth: int = 10, parent: str | None = None
 ) -> list[dict[str, Any]]:
@@ -114,6 +121,8 @@ def lineage(
     reason, and an ancestor with its own frozen chain beside it ends the walk with that chain
     (its recorded ``init_from`` may name a folder another policy has taken over since)."""
     from embodyrl.checkpoint import load_checkpoint
+
+    check_lineage_parent(parent)
 
     chain: list[dict[str, Any]] = []
     override = parent

@@ -58,7 +58,7 @@ from embodyrl.eval.shipped import card_defaults, given_keys
 from embodyrl.inference import checkpoint_digests
 from embodyrl.io import file_md5, file_sha256
 from embodyrl.modules.loading import load_policy
-from embodyrl.provenance import git_commit
+from embodyrl.provenance import check_lineage_parent, git_commit
 from embodyrl.reports.model_card import export_run, write_evaluation
 from embodyrl.reports.tables import (
     comparison_table,
@@ -109,6 +109,7 @@ def main(cfg: DictConfig) -> None:
     criteria = named_criteria(to_plain(cfg.criteria))  # criteria=<set>: that set's criteria
     check_criteria_spec(criteria)
     check_output_dir("export_dir", cfg.export_dir)
+    check_lineage_parent(cfg.lineage_parent)
     descriptions = policy_descriptions(  # an implicit policy: its one row
         policy,
         [description_name(d) for d in to_plain(cfg.descriptions)],

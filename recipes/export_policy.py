@@ -19,6 +19,7 @@ from pathlib import Path
 
 from embodyrl.checkpoint import exit_on_bad_input
 from embodyrl.inference import convert_checkpoint
+from embodyrl.provenance import check_lineage_parent
 from embodyrl.reports.model_card import export_training
 from embodyrl.reports.pipeline_lineage import export_pipeline_policy
 
@@ -49,6 +50,7 @@ def main(argv: list[str] | None = None) -> Path:
         print(f"wrote {args.out} ({args.out.stat().st_size / 2**20:.1f} MB)")
         return args.out
     else:
+        check_lineage_parent(args.lineage_parent, "--lineage-parent")
         state = export_training(args.checkpoint, args.out, args.lineage_parent)
     c = state["counters"]
     print(

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 
+import pytest
 import torch
 
 from embodyrl.checkpoint import load_checkpoint, save_checkpoint
@@ -88,6 +89,8 @@ def test_lineage_follows_a_moved_parent_given_its_new_path(tmp_path):
     chain = lineage(state, parent=str(tmp_path / "moved.pt"))
     assert [run["run_name"] for run in chain] == ["child", "parent"]
     assert chain[0]["init_from"] == str(tmp_path / "moved.pt")
+    with pytest.raises(FileNotFoundError, match=r"lineage_parent='.*typo.pt': no such checkpoint"):
+        lineage(state, parent=str(tmp_path / "typo.pt"))  # not frozen in as a missing ancestor
 
 
 def test_export_freezes_the_lineage_through_a_moved_parent(tmp_path):

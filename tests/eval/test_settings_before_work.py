@@ -73,6 +73,7 @@ def test_the_ppo_recipe_refuses_the_condition_before_training(tmp_path):
         ("eval_conditions=[]", "eval_conditions=[] is not allowed: name at least one"),
         ("video_steps=0", "video_steps=0: allowed an integer >= 1"),
         ("seed=abc", "seed='abc': allowed an integer >= 0"),
+        ("lineage_parent=nowhere.pt", "lineage_parent='nowhere.pt': no such checkpoint file"),
     ],
 )
 def test_the_evaluator_refuses_bad_settings_before_evaluating(tmp_path, override, message):
