@@ -167,13 +167,16 @@ def run_latest(run_dir: str | os.PathLike) -> Path:
 
 def exit_on_bad_input(main: Callable[..., Any]) -> Callable[..., Any]:
     """A command-line entry point whose bad input (a missing, unfinished or corrupt
-    checkpoint, a bad value) ends the program on one ``error:`` line, not a traceback."""
+    checkpoint, a bad value) ends the program on one ``error:`` line, not a traceback
+    (``HYDRA_FULL_ERROR=1`` keeps the traceback, as it does for Hydra's own errors)."""
 
     @functools.wraps(main)
     def run(*args: Any, **kwargs: Any) -> Any:
         try:
             return main(*args, **kwargs)
         except (CheckpointError, FileNotFoundError, ValueError) as e:
+            if os.environ.get("HYDRA_FULL_ERROR") == "1":
+                raise
             raise SystemExit(f"error: {e}") from None
 
     return run

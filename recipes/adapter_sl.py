@@ -20,11 +20,13 @@ import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
+from embodyrl.checkpoint import exit_on_bad_input
 from embodyrl.training.adapter_sl import run_recipe
 from embodyrl.training.pipeline import pipeline_spec, quickstart_wanted, run_pipeline
 
 
 @hydra.main(config_path="../configs", config_name="adapter_sl", version_base="1.3")
+@exit_on_bad_input
 def main(cfg: DictConfig) -> None:
     plain = OmegaConf.to_container(cfg, resolve=True)
     plain.pop("hydra", None)

@@ -20,6 +20,7 @@ import hydra
 import torch
 from omegaconf import DictConfig, OmegaConf
 
+from embodyrl.checkpoint import exit_on_bad_input
 from embodyrl.config_utils import refuse_unknown_keys
 from embodyrl.reports.adapter_sweep import plot_sweep, sweep_lines
 from embodyrl.training.adapter_sweep import run_named_sweep
@@ -27,6 +28,7 @@ from embodyrl.training.pipeline import hydra_compose
 
 
 @hydra.main(config_path="../configs", config_name="adapter_sweep", version_base="1.3")
+@exit_on_bad_input
 def main(cfg: DictConfig) -> None:
     plain = OmegaConf.to_container(cfg, resolve=True)
     plain.pop("hydra", None)

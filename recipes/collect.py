@@ -20,11 +20,13 @@ import hydra
 import torch
 from omegaconf import DictConfig, OmegaConf
 
+from embodyrl.checkpoint import exit_on_bad_input
 from embodyrl.config_utils import dataclass_from_dict
 from embodyrl.data import CollectConfig, Collection
 
 
 @hydra.main(config_path="../configs", config_name="collect", version_base="1.3")
+@exit_on_bad_input
 def main(cfg: DictConfig) -> None:
     values = OmegaConf.to_container(cfg, resolve=True)
     values.pop("hydra", None)

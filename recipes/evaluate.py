@@ -24,6 +24,7 @@ import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
+from embodyrl.checkpoint import exit_on_bad_input
 from embodyrl.config_utils import refuse_unknown_keys, to_plain
 from embodyrl.eval.paper.outputs import write_outputs
 from embodyrl.eval.paper.resume import seed_partial, seed_sources
@@ -37,6 +38,7 @@ from embodyrl.training.pipeline import hydra_compose
 
 
 @hydra.main(config_path="../configs", config_name="evaluate", version_base="1.3")
+@exit_on_bad_input
 def main(cfg: DictConfig) -> None:
     refuse_unknown_keys(to_plain(cfg), hydra_compose("evaluate", []), "evaluate")
     name = HydraConfig.get().runtime.choices["experiment"]

@@ -32,6 +32,7 @@ import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
+from embodyrl.checkpoint import exit_on_bad_input
 from embodyrl.config_utils import dataclass_from_dict, refuse_unknown_keys, to_plain
 from embodyrl.eval.checks import (
     check_condition_envs,
@@ -86,6 +87,7 @@ def _headline(condition: str, description: str, s: dict) -> str:
 
 
 @hydra.main(config_path="../configs", config_name="evaluate_locomotion", version_base="1.3")
+@exit_on_bad_input
 def main(cfg: DictConfig) -> None:
     # checkpoint=base_policy: the shipped file, with its card's conditions and criteria
     refuse_unknown_keys(

@@ -19,6 +19,7 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 
+from embodyrl.checkpoint import exit_on_bad_input
 from embodyrl.config_utils import refuse_unknown_keys, to_plain
 from embodyrl.eval.checks import check_output_dir
 from embodyrl.eval.conditions import as_conditions
@@ -29,6 +30,7 @@ from embodyrl.training.pipeline import hydra_compose
 
 
 @hydra.main(config_path="../configs", config_name="identifiability", version_base="1.3")
+@exit_on_bad_input
 def main(cfg: DictConfig) -> None:
     refuse_unknown_keys(to_plain(cfg), hydra_compose("identifiability", []), "identifiability")
     out_dir = Path(cfg.out_dir) if cfg.out_dir else Path(HydraConfig.get().runtime.output_dir)

@@ -19,12 +19,14 @@ from pathlib import Path
 import hydra
 from omegaconf import DictConfig
 
+from embodyrl.checkpoint import exit_on_bad_input
 from embodyrl.config_utils import to_plain
 from embodyrl.eval.play import check_play_config, play
 from embodyrl.logging import write_gif
 
 
 @hydra.main(config_path="../configs", config_name="play", version_base="1.3")
+@exit_on_bad_input
 def main(cfg: DictConfig) -> None:
     settings = check_play_config(to_plain(cfg))
     episode, frames, fps = play(settings)

@@ -24,7 +24,7 @@ import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
-from embodyrl.checkpoint import LATEST, load_checkpoint
+from embodyrl.checkpoint import LATEST, exit_on_bad_input, load_checkpoint
 from embodyrl.config_utils import to_plain
 from embodyrl.eval.checks import check_condition_envs
 from embodyrl.eval.conditions import DEFAULT_BAND
@@ -74,6 +74,7 @@ OmegaConf.register_new_resolver(
 
 
 @hydra.main(config_path="../configs", config_name="ppo_urma", version_base="1.3")
+@exit_on_bad_input
 def main(cfg: DictConfig) -> None:
     cfg = to_plain(cfg)
     if cfg.get("pipeline"):  # pipeline=base_policy: every stage, resumable across stages

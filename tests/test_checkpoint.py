@@ -207,3 +207,23 @@ def test_a_file_hash_recorded_elsewhere_is_verified_naming_both(tmp_path):
         verify_sha256(path, good, what="model m")
     with pytest.raises(FileNotFoundError, match="model m"):
         verify_sha256(tmp_path / "missing.pt", good, what="model m")
+
+
+def test_bad_input_ends_an_entry_point_on_one_error_line_unless_hydra_full_error(monkeypatch):
+    from embodyrl.checkpoint import exit_on_bad_input
+
+    @exit_on_bad_input
+    def main(error):
+        raise error
+
+    monkeypatch.delenv("HYDRA_FULL_ERROR", raising=False)
+    for error in (ValueError("trials=0 is not allowed"), FileNotFoundError("x.pt: no such file"),
+                  CheckpointError("x.pt is empty")):  # fmt: skip
+        with pytest.raises(SystemExit) as e:
+            main(error)
+        assert str(e.value) == f"error: {error}"
+    with pytest.raises(RuntimeError, match="a bug"):  # not bad input: the traceback stays
+        main(RuntimeError("a bug"))
+    monkeypatch.setenv("HYDRA_FULL_ERROR", "1")
+    with pytest.raises(ValueError, match="trials=0"):
+        main(ValueError("trials=0 is not allowed"))
