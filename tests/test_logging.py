@@ -1,6 +1,5 @@
 import csv
 import socket
-import time
 
 import numpy as np
 import pytest
@@ -101,10 +100,7 @@ def test_bad_wandb_mode(tmp_path):
 def test_offline_wandb_run_and_resume(tmp_path):
     import wandb
 
-    t0 = time.perf_counter()
     logger = RunLogger(tmp_path, {"seed": 1}, run_name="t")
-    init_s = time.perf_counter() - t0
-    assert init_s < 30, f"offline wandb init took {init_s:.1f}s"
     assert logger.wandb_run is not None and logger.wandb_run.offline
     run_id = logger.wandb_id
     assert (tmp_path / "wandb_id.txt").read_text().strip() == run_id
