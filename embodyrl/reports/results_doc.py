@@ -61,16 +61,23 @@ def artifact_section(artifact: str | Path) -> str:
     return artifact_sections(artifact)[Path(artifact).name]
 
 
+def check_sections(doc: str | Path, names: Iterable[str]) -> list[str]:
+    """The ``GENERATED`` section names of ``doc`` in order; a ``ValueError`` naming those of
+    ``names`` it has no markers for (checked before anything is written)."""
+    found = [m.group("name") for m in _SECTION.finditer(Path(doc).read_text())]
+    unmarked = sorted(set(names) - set(found))
+    if unmarked:
+        raise ValueError(f"{doc} has no '<!-- BEGIN GENERATED: name -->' section for {unmarked}")
+    return found
+
+
 def update_sections(doc: str | Path, sections: Mapping[str, str]) -> list[str]:
     """Replace each ``GENERATED: <name>`` section of ``doc`` named in ``sections`` (others are
     left as they are). Returns the names replaced; a name ``doc`` has no markers for is a
     ``ValueError`` naming it."""
     doc = Path(doc)
     text = doc.read_text()
-    found = [m.group("name") for m in _SECTION.finditer(text)]
-    unmarked = sorted(set(sections) - set(found))
-    if unmarked:
-        raise ValueError(f"{doc} has no '<!-- BEGIN GENERATED: name -->' section for {unmarked}")
+    found = check_sections(doc, sections)
 
     def replace(m: re.Match) -> str:
         name = m.group("name")

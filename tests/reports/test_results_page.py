@@ -3,6 +3,8 @@ and it shows the identification experiment's tables and plots from their folder.
 
 from pathlib import Path
 
+import pytest
+
 from embodyrl.reports.results_page import results_page
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -41,3 +43,34 @@ def test_the_gait_section_says_what_its_figure_shows():
     assert "1 trial per (condition, model)" in section
     assert "No Adaptation and Explicit on `nominal_forward`, `fr_leg_0.3`" in section
     assert "\n\n\n" not in section
+
+
+def test_render_results_writes_nothing_when_the_readme_lacks_its_markers(tmp_path):
+    import shutil
+
+    from recipes.render_results import main as render
+
+    artifacts = tmp_path / "artifacts"
+    shutil.copytree(ROOT / "artifacts", artifacts)
+    cards = {p: p.read_bytes() for p in artifacts.glob("*/MODEL_CARD.md")}
+    for path in cards:
+        path.write_text("stale")
+    (tmp_path / "README.md").write_text("# no generated sections here\n")
+    doc = tmp_path / "results.md"
+    args = [
+        "--artifacts",
+        str(artifacts),
+        "--doc",
+        str(doc),
+        "--readme",
+        str(tmp_path / "README.md"),
+    ]
+    with pytest.raises(ValueError, match=r"README.md has no .* section for \['headline'\]"):
+        render(args)
+    assert not doc.exists() and all(p.read_text() == "stale" for p in cards)
+    (tmp_path / "README.md").write_text(
+        "<!-- BEGIN GENERATED: headline -->\n<!-- END GENERATED: headline -->\n"
+    )
+    render(args)  # with the markers: every card, the page and the headline
+    assert all(p.read_bytes() == text for p, text in cards.items())
+    assert doc.read_text() == (ROOT / "docs" / "results.md").read_text()
