@@ -7,7 +7,8 @@ STAMP := $(VENV)/.installed
 # `make train` trains the nominal Go2 (preset=nominal) until it meets the walking criteria
 # (configs/conditions/nominal_commands.yaml) or its 15-minute cap binds, and says which
 # (resumable). Recipe overrides go in ARGS and keep both stops, e.g. `make train
-# ARGS="seed=1"`; another preset: `make train ARGS="preset=embodiment"`.
+# ARGS="seed=1"`; another preset (`make train ARGS="preset=embodiment"`) brings its own stops
+# (no walking-criteria stop there: only the 15-minute cap and its frame budget).
 ARGS ?=
 
 .PHONY: install train test lint bench clean gl-deps mutation mutation-smoke

@@ -7,7 +7,7 @@ python recipes/evaluate_locomotion.py checkpoint=<policy> adapter=<x>/best.pt de
 python recipes/adaptation_report.py --base artifacts/<policy>/eval.json \
     --oracle artifacts/<policy>/eval_adaptable.json \
     --adapter explicit=artifacts/<x>/eval.json --adapter latent=artifacts/<y>/eval.json \
-    --out artifacts/adaptation/adaptation.json
+    --out artifacts/paper_eval/adaptation.json
 """
 
 from __future__ import annotations

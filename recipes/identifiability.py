@@ -3,8 +3,8 @@
 
 python recipes/identifiability.py checkpoint=<policy.pt> out_dir=<dir>
 
-Writes ``<out_dir>/identifiability.json`` (``recipes/render_results.py`` renders it into the
-artifact folder's sections) and prints the table.
+Writes ``<out_dir>/identifiability.json`` and prints the table; the results page
+(``recipes/render_results.py``) shows the one at ``artifacts/paper_eval/identifiability.json``.
 """
 
 from __future__ import annotations

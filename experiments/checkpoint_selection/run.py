@@ -1,7 +1,7 @@
 """Choose one checkpoint of a run on a validation seed, never on the test trials.
 
 python experiments/checkpoint_selection/run.py \
-    'candidates=[artifacts/ppo_urma_embodiment/policy.pt,runs/ppo_urma_base_select/run12/checkpoints]'
+    'candidates=[artifacts/base_policy/policy.pt,runs/<run>/checkpoints]'
 
 Each candidate is evaluated on the validation seed (Oracle and No Adaptation on the hard
 conditions, the Oracle on the criteria's), written to ``<out>/candidates/<label>.json`` as it

@@ -3,8 +3,8 @@
 
 python experiments/description_sensitivity/run.py checkpoint=<policy.pt> out_dir=<dir> states=640
 
-Writes ``<out_dir>/sensitivity.json`` (``recipes/render_results.py`` renders it into an
-artifact folder's card sections) and prints the table.
+Writes ``<out_dir>/sensitivity.json`` and prints the table (the results page does not show
+it: docs/evaluation.md, "Description sensitivity").
 """
 
 from __future__ import annotations

@@ -1,9 +1,9 @@
 """Write the runs table's data (``runs.json``) from artifact folders and print the table.
 
-python experiments/runs_table/run.py artifacts/ppo_urma_nominal artifacts/ppo_urma_embodiment_v1 \
-    artifacts/ppo_urma_base_wip --out artifacts/base_policy_runs/runs.json
+python experiments/runs_table/run.py <artifact folder> [<artifact folder> ...] --out <dir>/runs.json
 
-``python recipes/render_results.py`` then fills docs/results.md's ``runs:runs`` section from it.
+(the folders of the base policy's earlier runs are at commit ``1d7f65d``: ``git worktree add``
+it to rerun the committed table).
 """
 
 from __future__ import annotations
