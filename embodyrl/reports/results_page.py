@@ -103,7 +103,8 @@ def results_page(root: str | Path) -> list[str]:
         "[evaluation.md](evaluation.md); what the studies behind these numbers taught is in "
         "[findings.md](findings.md). Speed is measured by `benchmarks/*.py` as ratios against "
         "a baseline in the same run; the runs kept are in `artifacts/benchmarks/` (last "
-        "section).",
+        "section). Each result names the commit it ran at; `-dirty` marks code that differed "
+        "from that commit when it ran (evaluation.md, Outputs).",
         "",
         *_section("Shipped models", headline_lines(root, "../artifacts")),
     ]
