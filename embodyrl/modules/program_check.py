@@ -65,7 +65,12 @@ def check_program_archive(path: str | Path) -> None:
         for name in archive.namelist():
             if not _MEMBERS.fullmatch(name[len(prefix) :]):
                 _refuse(path, f"member {name!r} (only tensors, configs and the graph)")
-        read = lambda member: archive.read(prefix + member)  # noqa: E731
+
+        def read(member: str) -> bytes:
+            if prefix + member not in archive.namelist():
+                _refuse(path, f"no {member!r} (not an archive save_exported writes)")
+            return archive.read(prefix + member)
+
         for config in ("data/weights/model_weights_config.json",
                        "data/constants/model_constants_config.json"):  # fmt: skip
             _check_payloads(path, config, json.loads(read(config)))
@@ -110,7 +115,7 @@ def _check_graph(path: Path, model: dict[str, Any]) -> None:
     for symbol in model.get("range_constraints", {}):
         if not _SYMBOL.fullmatch(symbol):
             _refuse(path, f"a range constraint on {symbol!r}")
-    for key, value in _walk(model.get("graph_module", {})):
+    for key, value in _walk(model):  # the graph, its signature and every other entry
         if key == "target" and isinstance(value, str) and not _TARGET.fullmatch(value):
             _refuse(path, f"a call to {value!r} (only aten operators)")
         elif key == "expr_str" and not _is_shape_expression(value):

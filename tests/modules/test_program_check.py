@@ -126,6 +126,7 @@ def _walk_dicts(node):
         ("target", "a call to 'torch.os.system'"),
         ("expression", "the shape expression \"__import__('pathlib')"),
         ("extra_member", "member 'pair/data/constants/custom_obj_0'"),
+        ("missing_member", "no 'data/sample_inputs/model.pt'"),
     ],
 )
 def test_an_archive_that_would_run_code_is_refused_before_torch_reads_it(
@@ -145,6 +146,9 @@ def test_an_archive_that_would_run_code_is_refused_before_torch_reads_it(
                 else []
             )
         ),  # fmt: skip
+        "missing_member": lambda name, data: (
+            [] if name.endswith("sample_inputs/model.pt") else [(name, data)]
+        ),
     }
     bad = _rewrite(program, tmp_path / "bad.pt2", edits[tamper])
     with pytest.raises(UnsafeProgramError, match="refusing to load") as e:
