@@ -21,10 +21,9 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 
 from embodyrl.checkpoint import exit_on_bad_input
-from embodyrl.config_utils import refuse_unknown_keys
 from embodyrl.reports.adapter_sweep import plot_sweep, sweep_lines
 from embodyrl.training.adapter_sweep import run_named_sweep
-from embodyrl.training.pipeline import hydra_compose
+from embodyrl.training.pipeline import refuse_keys_the_recipe_lacks
 
 
 @hydra.main(config_path="../configs", config_name="adapter_sweep", version_base="1.3")
@@ -32,7 +31,7 @@ from embodyrl.training.pipeline import hydra_compose
 def main(cfg: DictConfig) -> None:
     plain = OmegaConf.to_container(cfg, resolve=True)
     plain.pop("hydra", None)
-    refuse_unknown_keys(plain, hydra_compose("adapter_sweep", []), "adapter_sweep")
+    refuse_keys_the_recipe_lacks(plain, "adapter_sweep")
     if plain.get("threads"):
         torch.set_num_threads(int(plain["threads"]))
     name, out_dir, budget = plain.pop("sweep"), Path(plain.pop("out_dir")), plain.pop("budget")

@@ -25,7 +25,7 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
 from embodyrl.checkpoint import exit_on_bad_input
-from embodyrl.config_utils import refuse_unknown_keys, to_plain
+from embodyrl.config_utils import to_plain
 from embodyrl.eval.paper.outputs import write_outputs
 from embodyrl.eval.paper.resume import seed_partial, seed_sources
 from embodyrl.eval.paper.run import PARTIAL, make_setup, run_experiment
@@ -34,13 +34,13 @@ from embodyrl.eval.paper.wandb_log import check_mode, log_experiment
 from embodyrl.provenance import git_commit
 from embodyrl.reports.identification import write_identification
 from embodyrl.training.identification import KIND, identification_config, run_identification
-from embodyrl.training.pipeline import hydra_compose
+from embodyrl.training.pipeline import refuse_keys_the_recipe_lacks
 
 
 @hydra.main(config_path="../configs", config_name="evaluate", version_base="1.3")
 @exit_on_bad_input
 def main(cfg: DictConfig) -> None:
-    refuse_unknown_keys(to_plain(cfg), hydra_compose("evaluate", []), "evaluate")
+    refuse_keys_the_recipe_lacks(to_plain(cfg), "evaluate")
     name = HydraConfig.get().runtime.choices["experiment"]
     checkers = {KIND: identification_config}  # the one kind that trains (adapters), not evaluates
     plan = planned(name, to_plain(cfg.experiment), cfg.size, checkers)  # all checked first

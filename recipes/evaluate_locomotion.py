@@ -33,7 +33,7 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
 from embodyrl.checkpoint import exit_on_bad_input
-from embodyrl.config_utils import dataclass_from_dict, refuse_unknown_keys, to_plain
+from embodyrl.config_utils import dataclass_from_dict, to_plain
 from embodyrl.eval.checks import (
     check_condition_envs,
     check_criteria_spec,
@@ -70,7 +70,7 @@ from embodyrl.reports.tables import (
 from embodyrl.tasks.band import EvaluationBand
 from embodyrl.tasks.criteria import named_criteria
 from embodyrl.training.config import check_int
-from embodyrl.training.pipeline import hydra_compose
+from embodyrl.training.pipeline import refuse_keys_the_recipe_lacks
 
 
 def _headline(condition: str, description: str, s: dict) -> str:
@@ -90,9 +90,7 @@ def _headline(condition: str, description: str, s: dict) -> str:
 @exit_on_bad_input
 def main(cfg: DictConfig) -> None:
     # checkpoint=base_policy: the shipped file, with its card's conditions and criteria
-    refuse_unknown_keys(
-        to_plain(cfg), hydra_compose("evaluate_locomotion", []), "evaluate_locomotion"
-    )
+    refuse_keys_the_recipe_lacks(to_plain(cfg), "evaluate_locomotion")
     overrides = HydraConfig.get().overrides.task
     cfg = OmegaConf.create(card_defaults(to_plain(cfg), overrides))
     policy, state = load_policy(cfg.checkpoint)

@@ -20,19 +20,19 @@ from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 
 from embodyrl.checkpoint import exit_on_bad_input
-from embodyrl.config_utils import refuse_unknown_keys, to_plain
+from embodyrl.config_utils import to_plain
 from embodyrl.eval.checks import check_output_dir
 from embodyrl.eval.conditions import as_conditions
 from embodyrl.eval.identifiability import identifiability
 from embodyrl.io import atomic_write
 from embodyrl.reports.identifiability import identifiability_lines
-from embodyrl.training.pipeline import hydra_compose
+from embodyrl.training.pipeline import refuse_keys_the_recipe_lacks
 
 
 @hydra.main(config_path="../configs", config_name="identifiability", version_base="1.3")
 @exit_on_bad_input
 def main(cfg: DictConfig) -> None:
-    refuse_unknown_keys(to_plain(cfg), hydra_compose("identifiability", []), "identifiability")
+    refuse_keys_the_recipe_lacks(to_plain(cfg), "identifiability")
     out_dir = Path(cfg.out_dir) if cfg.out_dir else Path(HydraConfig.get().runtime.output_dir)
     check_output_dir("out_dir", out_dir)
     bodies = OmegaConf.to_container(cfg.bodies, resolve=True)

@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from embodyrl.config_utils import to_plain
+from embodyrl.config_utils import refuse_unknown_keys, to_plain
 from embodyrl.io import atomic_write
 from embodyrl.pipeline_span import PipelineSpan, pipeline_span
 
@@ -34,6 +34,7 @@ __all__ = [
     "default_runners",
     "expand_stages",
     "hydra_compose",
+    "refuse_keys_the_recipe_lacks",
     "pipeline_spec",
     "quickstart_wanted",
     "run_pipeline",
@@ -233,6 +234,12 @@ def hydra_compose(recipe: str, overrides: list[str]) -> dict:
     plain.pop("hydra", None)
     plain.pop("pipeline", None)
     return plain
+
+
+def refuse_keys_the_recipe_lacks(cfg: dict, recipe: str) -> None:
+    """:func:`~embodyrl.config_utils.refuse_unknown_keys` against ``recipe``'s own config,
+    composed with no overrides (so ``+trails=10`` is named before any work)."""
+    refuse_unknown_keys(cfg, hydra_compose(recipe, []), recipe)
 
 
 def pipeline_spec(name: str) -> dict:
