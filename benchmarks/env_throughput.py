@@ -2,7 +2,7 @@
 
 Both sides step the same per-env models with the same substeps and thread pool, and the bare
 side replays exactly the states and controls the env produced (same contacts, same cost); the ratio
-(env / bare) is what the env costs over the physics limit. Target: ratio >= 0.7 at N = 1024.
+(env / bare) is what the env costs over the physics limit. Target: ratio >= 0.95 at N = 1024.
 
     python benchmarks/env_throughput.py [--num-envs 1024 4096] [--steps 100] [--out FILE]
 

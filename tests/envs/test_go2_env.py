@@ -340,7 +340,7 @@ def test_shrunk_joint_range_is_enforced():
     q = records["qpos"][..., 7:]  # [T, N, J]
 
     lo, hi = ranges[..., 0], ranges[..., 1]
-    # MuJoCo limits are soft constraints (solref 0.02 s): under the falling robot's load
+    # MuJoCo limits are soft constraints (solref 2 dt = 0.01 s): under the falling robot's load
     # and its own PD the joints go a few hundredths of a radian past them.
     tol = 0.06
     fr = slice(3, 6)

@@ -69,7 +69,7 @@ def test_without_clamp_the_range_is_a_physical_limit_only(runs):
         np.testing.assert_allclose(env.sim.models[i].jnt_range[1:], ranges[i], atol=1e-6)
     # The locked leg holds at full action in both directions ...
     assert (q[:, 0, FR] - HOME[FR]).abs().max() < 0.05
-    # The 0.3 leg stays near its limits: the soft limit (solref 0.02 s) gives up to about
+    # The 0.3 leg stays near its limits: the soft limit (solref 2 dt = 0.01 s) gives up to about
     # 0.09 rad under the full servo torque plus the falling robot's load.
     lo, hi = ranges[1, FR, 0], ranges[1, FR, 1]
     assert (q[:, 1, FR] >= lo - 0.12).all() and (q[:, 1, FR] <= hi + 0.12).all()
