@@ -37,6 +37,7 @@ import torch
 from torchrl.checkpoint import CheckpointError
 
 from embodyrl.io import atomic_write, remove_stale_temps
+from embodyrl.signals import Interrupted, flush_streams, say
 
 __all__ = [
     "BEST",
@@ -168,12 +169,18 @@ def run_latest(run_dir: str | os.PathLike) -> Path:
 def exit_on_bad_input(main: Callable[..., Any]) -> Callable[..., Any]:
     """A command-line entry point whose bad input (a missing, unfinished or corrupt
     checkpoint, a bad value) ends the program on one ``error:`` line, not a traceback
-    (``HYDRA_FULL_ERROR=1`` keeps the traceback, as it does for Hydra's own errors)."""
+    (``HYDRA_FULL_ERROR=1`` keeps the traceback, as it does for Hydra's own errors). A stage
+    or variant a signal stopped after its save (:class:`~embodyrl.signals.Interrupted`) ends
+    it with 128 + the signal."""
 
     @functools.wraps(main)
     def run(*args: Any, **kwargs: Any) -> Any:
         try:
             return main(*args, **kwargs)
+        except Interrupted as stop:
+            say(f"{stop}; run the same command again to continue")
+            flush_streams()
+            raise SystemExit(stop.exit_code) from None
         except (CheckpointError, FileNotFoundError, ValueError) as e:
             if os.environ.get("HYDRA_FULL_ERROR") == "1":
                 raise

@@ -17,6 +17,7 @@ import sys
 from typing import TextIO
 
 __all__ = [
+    "Interrupted",
     "SafeStream",
     "exit_code",
     "flush_streams",
@@ -95,6 +96,19 @@ def exit_code(signum: int) -> int:
     """The shell's exit status of a process stopped by ``signum`` (130 for SIGINT, 143 for
     SIGTERM, 129 for SIGHUP)."""
     return 128 + int(signum)
+
+
+class Interrupted(Exception):
+    """A run stopped by a signal after saving (``signum``): what called it must not count the
+    run as finished, and the command exits with :attr:`exit_code`."""
+
+    def __init__(self, signum: int, what: str = "the run"):
+        super().__init__(f"{what} was stopped by {signal_name(signum)} after saving")
+        self.signum = int(signum)
+
+    @property
+    def exit_code(self) -> int:
+        return exit_code(self.signum)
 
 
 def flush_streams() -> None:

@@ -51,7 +51,7 @@ class AdapterTrainConfig:
     weight_decay: float = 0.0
     max_grad_norm: float = 1.0
     max_steps: int = 20000
-    max_minutes: float | None = None  # stop (and checkpoint) after this much wall-clock
+    max_minutes: float | None = None  # stop (and checkpoint) after this much training, all sessions
     eval_every: int = 250  # steps between validations (and checkpoints)
     val_windows: int | None = 8192  # evenly spaced over the validation split; None: all
     patience: int = 10  # validations without a new best before stopping

@@ -65,7 +65,8 @@ __all__ = [
 ]
 
 VAL_BATCH = 1024  # windows per validation batch (memory only)
-#: ``train`` fields a resumed run takes from the new command (how much longer to go).
+#: ``train`` fields a resumed run takes from the new command (its new budget: total steps and total
+#: minutes, counted over every session).
 BUDGET = ("max_steps", "max_minutes")
 
 
@@ -222,12 +223,28 @@ def train_adapter(cfg: dict, run_dir: str | Path) -> dict:
         return _train(cfg, run_dir)
 
 
+def finished_reason(state: dict, t: AdapterTrainConfig) -> tuple[str, str] | None:
+    """``(stopped, why)`` when the run that saved ``state`` has nothing left to train under
+    ``t`` (early stopping, its step budget, or its time budget over all sessions), else None."""
+    if state.get("stopped") == "early_stopping":
+        return "early_stopping", f"early stopping at step {state['step']}"
+    if state["step"] >= t.max_steps:
+        return "max_steps", f"train.max_steps={t.max_steps} reached"
+    if t.max_minutes and float(state.get("wall_clock_s", 0.0)) >= 60 * t.max_minutes:
+        return "max_minutes", f"train.max_minutes={t.max_minutes} spent (raise it to go on)"
+    return None
+
+
 def _train(cfg: dict, run_dir: Path) -> dict:
     resume = load_checkpoint(run_dir / LATEST) if (run_dir / LATEST).is_file() else None
     cfg = _resumed_config(resume["config"], cfg) if resume is not None else dict(cfg)
     torch.manual_seed(int(cfg["seed"]))  # before anything random is built
     gen = torch.Generator().manual_seed(int(cfg["seed"]))
     t = dataclass_from_dict(AdapterTrainConfig, cfg.get("train"), "train")
+    done = None if resume is None else finished_reason(resume, t)
+    if done is not None:  # a rerun of a finished run: its result, nothing trained or written
+        say(f"{run_dir}: already finished ({done[1]}); nothing to train")
+        return {**resume.get("best_metrics", {}), "stopped": done[0], "run_dir": str(run_dir)}
     verify = bool(cfg.get("verify", True))
     train = open_dataset(cfg["dataset"], "train", verify=verify)
     val = open_dataset(cfg["dataset"], "val", verify=verify)
@@ -297,7 +314,8 @@ def _train(cfg: dict, run_dir: Path) -> dict:
     )
     if resume is not None:  # rows a killed session logged after its checkpoint
         logger.truncate_after(progress["step"] + 1)
-    deadline = time.time() + 60 * t.max_minutes if t.max_minutes else None
+    # the time budget counts every session, as PPO's does (a killed run trains no longer)
+    deadline = session_start + 60 * t.max_minutes - clock_before if t.max_minutes else None
     stopped = "max_steps"
     metrics = dict((resume or {}).get("metrics", {}))
     interrupts = Interrupts().install()

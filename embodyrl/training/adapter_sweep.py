@@ -9,21 +9,21 @@ variant (atomically): the protocol (dataset and its card's hash and counts, the 
 sha256 from the card, budget, seed, commit) and per variant the best validation RMSE per
 target group (:class:`embodyrl.data.targets.GroupErrors`: ``<group>_norm`` normalised, as
 the loss sees it; ``<group>`` in description units; ``all_norm`` over all normalised
-channels), the steps done, the wall-clock of its training calls, the parameter count and
+channels), the steps done, its training time (all sessions), the parameter count and
 which budget stopped it (a time budget favours fast encoders: compare ``steps``), and for an
 explicit adapter its errors body by body (:mod:`embodyrl.data.body_errors`: the restricted
 leg's range width and the trunk mass, on bodies whose restriction reaches the gait and on those
 where it cannot).
 
 Resumable: a variant whose run folder holds ``sweep_result.json`` for the same budget is not
-trained again; one stopped midway continues through ``train_adapter``'s resume, with the
-minutes it already spent (up to its last ``latest.pt``) taken off ``max_minutes``.
+trained again; one stopped midway continues through ``train_adapter``'s resume, whose
+``max_minutes`` counts the training time of every session. A signal (SIGINT, SIGTERM,
+SIGHUP) stops the sweep after the variant in flight saves; that variant is not recorded.
 """
 
 from __future__ import annotations
 
 import json
-import time
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -38,13 +38,13 @@ from embodyrl.data.dataset import CARD
 from embodyrl.io import atomic_write, file_sha256
 from embodyrl.modules.adapters import AdapterConfig, load_adapter
 from embodyrl.provenance import git_commit
+from embodyrl.signals import Interrupted
 from embodyrl.training.adapter_sl import BEST, BUDGET, LATEST, train_adapter
 
 __all__ = ["RESULT", "SWEEPS", "WINDOWS", "run_named_sweep", "run_sweep", "sweep_variants"]
 
 RESULT = "sweep_result.json"  # a finished variant's entry, in its run folder
 BODY_STRIDE = 10  # body_errors on every 10th validation window
-STATE = "sweep_state.json"  # wall-clock of the variant's training calls so far
 WINDOWS = (5, 10, 20, 50, 100)
 
 #: The named sweeps: variant name -> overrides of the ``adapter:`` section.
@@ -102,28 +102,14 @@ def _write_json(path: Path, value: dict) -> None:
     atomic_write(path, json.dumps(to_plain(value), indent=2, sort_keys=False) + "\n")
 
 
-def _spent_seconds(run_dir: Path) -> float:
-    """Seconds of the variant's earlier training calls; a call killed midway counts up to its
-    last ``latest.pt`` (what it did after that is lost and redone)."""
-    state = _read_json(run_dir / STATE) or {"seconds": 0.0}
-    if state.get("running_since") is not None and (run_dir / LATEST).is_file():
-        end = (run_dir / LATEST).stat().st_mtime
-        state["seconds"] += max(0.0, end - state["running_since"])
-    return float(state["seconds"])
-
-
-def _train_variant(cfg: dict, run_dir: Path, budget: dict) -> tuple[dict, float]:
-    """``train_adapter`` for what is left of the budget; (its result, total seconds)."""
-    spent = _spent_seconds(run_dir)
-    if budget["max_minutes"] is not None:
-        left = max(budget["max_minutes"] - spent / 60, 1e-3)  # > 0: one step, one validation
-        cfg = {**cfg, "train": {**cfg["train"], "max_minutes": left}}
-    start = time.time()
-    _write_json(run_dir / STATE, {"seconds": spent, "running_since": start})
+def _train_variant(cfg: dict, run_dir: Path, name: str) -> tuple[dict, float]:
+    """``train_adapter`` to the budget (its time budget counts every session, so a killed and
+    rerun variant trains no longer); (its result, its training seconds). A variant stopped by
+    a signal raises :class:`~embodyrl.signals.Interrupted`: it is not recorded as finished."""
     result = train_adapter(cfg, run_dir)
-    spent += time.time() - start
-    _write_json(run_dir / STATE, {"seconds": spent, "running_since": None})
-    return result, spent
+    if result.get("signal") is not None:
+        raise Interrupted(result["signal"], f"sweep variant {name!r}")
+    return result, float(load_checkpoint(run_dir / LATEST).get("wall_clock_s", 0.0))
 
 
 def _entry(result: dict, run_dir: Path, overrides: Mapping, budget: dict, seconds: float):
@@ -193,7 +179,7 @@ def run_sweep(
         _check_run_dir(run_dir, cfgs[variant])
         entry = _read_json(run_dir / RESULT)
         if entry is None or entry.get("budget") != budget:
-            result, seconds = _train_variant(cfgs[variant], run_dir, budget)
+            result, seconds = _train_variant(cfgs[variant], run_dir, variant)
             entry = _entry(result, run_dir, variants[variant], budget, seconds)
             _write_json(run_dir / RESULT, entry)
         if "body_errors" not in entry and cfgs[variant]["adapter"]["representation"] == "explicit":

@@ -27,6 +27,7 @@ from typing import Any
 from embodyrl.config_utils import refuse_unknown_keys, to_plain
 from embodyrl.io import atomic_write
 from embodyrl.pipeline_span import PipelineSpan, pipeline_span
+from embodyrl.signals import Interrupted
 
 __all__ = [
     "PIPELINE_STATE",
@@ -165,7 +166,9 @@ def _load_state(path: Path, names: list[str]) -> dict:
 
 Runner = Callable[[dict, Path], bool]
 """``runner(cfg, stage_dir) -> finished``: runs one stage (resuming from what ``stage_dir``
-holds); False when it stopped early (a time budget), so the pipeline stops there too."""
+holds); False when it stopped early (a time budget), so the pipeline stops there too. A stage
+stopped by a signal raises :class:`~embodyrl.signals.Interrupted` (after its save): it is not
+done, and the command exits with 128 + the signal."""
 
 
 def ppo_runner(make_evaluator: Callable[[dict], Any] | None = None) -> Runner:
@@ -181,6 +184,8 @@ def ppo_runner(make_evaluator: Callable[[dict], Any] | None = None) -> Runner:
         evaluator = make_evaluator(cfg) if make_evaluator is not None else None
         trainer = PPOTrainer(cfg, stage_dir, evaluator)
         trainer.train()
+        if trainer.interrupted is not None:
+            raise Interrupted(trainer.interrupted, "the stage")
         return trainer.counters["frames"] >= trainer.cfg.total_frames
 
     return run
@@ -201,14 +206,18 @@ def collect_runner(cfg: dict, stage_dir: Path) -> bool:
 
 
 def adapter_runner(cfg: dict, stage_dir: Path) -> bool:
-    """Supervised adapter stages (``stage_dir/latest.pt``: continued)."""
+    """Supervised adapter stages (``stage_dir/latest.pt``: continued). Done at its step
+    budget, early stopping or its time budget (``train.max_minutes``, over all sessions)."""
     import torch
 
     from embodyrl.training.adapter_sl import train_adapter
 
     if cfg.get("threads"):
         torch.set_num_threads(int(cfg["threads"]))
-    return train_adapter(cfg, stage_dir).get("stopped") != "max_minutes"
+    result = train_adapter(cfg, stage_dir)
+    if result.get("signal") is not None:
+        raise Interrupted(result["signal"], "the stage")
+    return True
 
 
 def default_runners(make_evaluator: Callable[[dict], Any] | None = None) -> dict[str, Runner]:
@@ -270,7 +279,9 @@ def run_pipeline(
     progress: Callable[[str], None] = print,
 ) -> Path | None:
     """Run (or continue) the pipeline ``spec``; returns its final output, or None when a
-    stage stopped before its end (run the same command again to continue).
+    stage stopped before its end (run the same command again to continue). A stage stopped
+    by a signal raises :class:`~embodyrl.signals.Interrupted` after its save; the recipes
+    then exit with 128 + the signal.
 
     ``compose(recipe, overrides)`` returns the recipe's plain config; ``runners[recipe]``
     (default :func:`default_runners`) runs one stage. ``spec["base_policy"]``: a zoo name or a
@@ -313,8 +324,11 @@ def run_pipeline(
             size[i] / sum(size),
             sum(size[i + 1 :]) if all(c.get("total_frames") for c in configs[i + 1 :]) else None,
         )
-        with pipeline_span(span):
-            finished = runners[stage.recipe](configs[i], stage_dir)
+        try:
+            with pipeline_span(span):
+                finished = runners[stage.recipe](configs[i], stage_dir)
+        except Interrupted as stop:  # named by its stage, for the recipe's last line
+            raise Interrupted(stop.signum, head.split(" (")[0]) from None
         if not finished:
             progress(f"{head}: stopped before its end; run the same command again to continue")
             return None

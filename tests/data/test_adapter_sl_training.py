@@ -341,6 +341,31 @@ def test_the_recipe_trains_prints_its_result_and_how_to_resume(tiny_dataset, tmp
         run_recipe(cfg(tiny_dataset, *differs), tmp_path / "unused", differs)
 
 
+def test_a_finished_run_run_again_trains_and_writes_nothing(tiny_dataset, tmp_path):
+    early = cfg(tiny_dataset, "train.lr=0.0", "train.patience=1", "train.max_steps=1000")
+    first = train_adapter(early, tmp_path)
+    files = {f: (tmp_path / f).read_bytes() for f in ("latest.pt", "best.pt", "metrics.csv")}
+    again = train_adapter(early, tmp_path)  # early stopping is an end, not a pause
+    assert again == first and again["stopped"] == "early_stopping"
+    assert {f: (tmp_path / f).read_bytes() for f in files} == files
+    train_adapter(cfg(tiny_dataset, "train.max_steps=20"), tmp_path / "b")
+    files = (tmp_path / "b" / "latest.pt").read_bytes()
+    assert train_adapter(cfg(tiny_dataset, "train.max_steps=20"), tmp_path / "b")["step"] == 20
+    assert (tmp_path / "b" / "latest.pt").read_bytes() == files
+
+
+def test_max_minutes_counts_the_training_time_of_every_session(tiny_dataset, tmp_path):
+    """A killed and resumed run trains no longer than an uninterrupted one would."""
+    train_adapter(cfg(tiny_dataset, "train.max_steps=10"), tmp_path)
+    state = torch.load(tmp_path / "latest.pt", weights_only=True)
+    save_checkpoint(tmp_path / "latest.pt", {**state, "wall_clock_s": 120.0})  # 2 min spent
+    spent = train_adapter(cfg(tiny_dataset, "train.max_minutes=2"), tmp_path)
+    assert spent["stopped"] == "max_minutes"
+    assert torch.load(tmp_path / "latest.pt", weights_only=True)["step"] == 10  # none trained
+    more = train_adapter(cfg(tiny_dataset, "train.max_minutes=60"), tmp_path)  # 58 min left
+    assert more["stopped"] == "max_steps" and more["step"] == 30
+
+
 def test_a_signal_during_the_recipe_saves_the_step_and_exits_128_plus_it(
     tiny_dataset, tmp_path, monkeypatch
 ):

@@ -11,6 +11,7 @@ from omegaconf import OmegaConf
 import embodyrl.training.adapter_sweep as sweep
 from embodyrl.data import Collection
 from embodyrl.reports.adapter_sweep import plot_sweep, ranking_line, sweep_lines
+from embodyrl.signals import Interrupted
 from tests.data.conftest import ROOT, tiny_config
 from tests.data.test_adapter_sl_training import _one_thread  # noqa: F401 (autouse: one thread)
 
@@ -126,8 +127,22 @@ def test_unknown_names_are_named(dataset, tmp_path, calls):
     assert calls == []
 
 
-def test_a_killed_call_counts_its_minutes_up_to_its_last_checkpoint(tmp_path):
-    (tmp_path / sweep.LATEST).write_bytes(b"")
-    end = (tmp_path / sweep.LATEST).stat().st_mtime
-    sweep._write_json(tmp_path / sweep.STATE, {"seconds": 60.0, "running_since": end - 30.0})
-    assert sweep._spent_seconds(tmp_path) == pytest.approx(90.0)
+def test_a_variant_stopped_by_a_signal_is_not_recorded_and_the_rerun_finishes_it(
+    dataset, tmp_path, monkeypatch
+):
+    real = sweep.train_adapter
+
+    def stopped_at_five(cfg, run_dir):  # trains 5 steps, then reports a SIGTERM after saving
+        result = real({**cfg, "train": {**cfg["train"], "max_steps": 5}}, run_dir)
+        return {**result, "stopped": "interrupted", "signal": 15}
+
+    monkeypatch.setattr(sweep, "train_adapter", stopped_at_five)
+    with pytest.raises(Interrupted, match="sweep variant 'lstm'") as stop:
+        sweep.run_sweep(base(dataset), VARIANTS, tmp_path, {"max_steps": 10})
+    assert stop.value.exit_code == 143
+    assert not (tmp_path / "runs" / "lstm" / sweep.RESULT).exists()
+    assert not (tmp_path / "runs" / "mlp").exists()  # the sweep stopped there
+    monkeypatch.setattr(sweep, "train_adapter", real)
+    data = sweep.run_sweep(base(dataset), VARIANTS, tmp_path, {"max_steps": 10})
+    assert {v: e["steps"] for v, e in data["variants"].items()} == {"lstm": 10, "mlp": 10}
+    assert data["binding"] == ["max_steps"]

@@ -6,16 +6,21 @@ from __future__ import annotations
 import contextlib
 import csv
 import json
+import os
+import re
+import signal
 
 import pytest
 import torch
 
-from embodyrl.checkpoint import load_checkpoint
+from embodyrl.checkpoint import exit_on_bad_input, load_checkpoint
 from embodyrl.reports.pipeline_lineage import (
     export_pipeline_adapter,
     export_pipeline_policy,
     pipeline_stages,
 )
+from embodyrl.signals import Interrupted
+from embodyrl.training import adapter_sl
 from embodyrl.training.pipeline import (
     PIPELINE_STATE,
     default_runners,
@@ -127,6 +132,50 @@ def test_a_kill_in_stage_two_resumes_stage_two(tmp_path, monkeypatch):
     state = json.loads((run / PIPELINE_STATE).read_text())
     assert state["done"] == ["first", "second", "third"]
     assert "init_from=" in state["commands"]["third"]
+
+
+def test_a_stage_stopped_by_a_signal_is_not_done_and_the_command_exits_128_plus_it(tmp_path):
+    spec = {**pipeline_spec("smoke"), "run_dir": str(tmp_path / "p")}
+    ran = []
+
+    def stopped_in_second(cfg, stage_dir):
+        ran.append(stage_dir.name)
+        if stage_dir.name == "2_second":
+            raise Interrupted(signal.SIGTERM, "the stage")
+        return True
+
+    stopped = "[pipeline smoke] stage 2/3 second was stopped by SIGTERM after saving"
+    with pytest.raises(Interrupted, match=re.escape(stopped)):
+        run_pipeline(spec, {"ppo_urma": stopped_in_second}, progress=lambda _: None)
+    assert json.loads((tmp_path / "p" / PIPELINE_STATE).read_text())["done"] == ["first"]
+    recipe = exit_on_bad_input(lambda: run_pipeline(spec, {"ppo_urma": stopped_in_second}))
+    with pytest.raises(SystemExit) as stop:  # as the recipes run it
+        recipe()
+    assert stop.value.code == 143
+    assert ran == ["1_first", "2_second", "2_second"]  # the rerun went on where it stopped
+
+
+def test_a_signal_in_an_adapter_stage_leaves_it_to_the_rerun(tmp_path, monkeypatch):
+    """The adapter stage cut by SIGTERM is not done; the rerun trains it to its budget."""
+    spec = {**pipeline_spec("adapter_smoke"), "rounds": 1, "run_dir": str(tmp_path / "a")}
+    steps, loss = [], adapter_sl.normalised_loss
+
+    def signalled(net, batch, kind):
+        steps.append(1)
+        if len(steps) == 3:
+            os.kill(os.getpid(), signal.SIGTERM)  # held until step 3 is saved
+        return loss(net, batch, kind)
+
+    monkeypatch.setattr(adapter_sl, "normalised_loss", signalled)
+    with pytest.raises(Interrupted) as stop:
+        run_pipeline(spec, progress=lambda _: None)
+    assert stop.value.exit_code == 143
+    run = tmp_path / "a"
+    assert json.loads((run / PIPELINE_STATE).read_text())["done"] == ["collect_r1"]
+    assert load_checkpoint(run / "2_train_r1" / "latest.pt")["step"] == 3
+    monkeypatch.setattr(adapter_sl, "normalised_loss", loss)
+    assert run_pipeline(spec, progress=lambda _: None) == run / "2_train_r1" / "best.pt"
+    assert load_checkpoint(run / "2_train_r1" / "latest.pt")["step"] == 30  # the smoke budget
 
 
 def test_a_folder_of_another_pipeline_is_refused(tmp_path):
