@@ -30,6 +30,7 @@ lineage_parent: null      # where the checkpoint's init_from parent lives now, i
 videos: []                # conditions to render as <export_dir or run dir>/<condition>.gif
 video_steps: 250          # control steps per video (5 s)
 notes: ""                 # the model card's opening paragraph
+resume: null              # an interrupted run's folder: keep its eval_partial.json, measure the rest
 
 hydra:
   run:

@@ -16,8 +16,10 @@ python recipes/evaluate_locomotion.py checkpoint=<policy> adapter=<adapter>/best
                                      # recipes/adaptation_report.py)
 
 Every result is written to ``<run dir>/eval_partial.json`` as soon as it is ready, so an
-interrupted run keeps what it measured. Conditions, videos, criteria and ``export_dir`` are
-checked before the first env step (:mod:`embodyrl.eval.checks`).
+interrupted run keeps what it measured: the same command with ``resume=<run dir>`` measures
+only the rest (:mod:`embodyrl.eval.partial`; the results equal an uninterrupted run's).
+Conditions, videos, criteria and ``export_dir`` are checked before the first env step
+(:mod:`embodyrl.eval.checks`).
 """
 
 from __future__ import annotations
@@ -55,6 +57,7 @@ from embodyrl.eval.descriptions import (
 )
 from embodyrl.eval.estimates import load_adaptive_probe
 from embodyrl.eval.metrics import FailureRule
+from embodyrl.eval.partial import PARTIAL, saved_results
 from embodyrl.eval.shipped import card_defaults, given_keys
 from embodyrl.inference import checkpoint_digests
 from embodyrl.io import file_md5, file_sha256
@@ -123,7 +126,7 @@ def main(cfg: DictConfig) -> None:
             cfg.checkpoint, cfg.adapter, env_cfg, body=cfg.adapter_body
         )
         descriptions += [] if ADAPTIVE in descriptions else [ADAPTIVE]
-    run_dir = Path(HydraConfig.get().runtime.output_dir)
+    run_dir = Path(cfg.resume or HydraConfig.get().runtime.output_dir)
     out_dir = Path(cfg.export_dir) if cfg.export_dir else run_dir
     protocol = {
         "command": shlex.join(["python", *sys.argv]),
@@ -149,12 +152,16 @@ def main(cfg: DictConfig) -> None:
             "features": states["adapter"].get("features"),
             "body": cfg.adapter_body,
         }
-    partial: dict = {}
+    done = saved_results(run_dir, protocol) if cfg.resume else {}
+    partial: dict = {c: dict(by_description) for c, by_description in done.items()}
+    kept = sum(map(len, done.values()))
+    print(f"partial results: {run_dir / PARTIAL}" + (f" ({kept} kept)" if cfg.resume else "")
+          + f"; if stopped, run the same command with resume={run_dir}", flush=True)  # fmt: skip
 
     def save_partial(condition: str, description: str, summary: dict) -> None:
         print(_headline(condition, description, summary), flush=True)
         partial.setdefault(condition, {})[description] = summary
-        write_evaluation(run_dir, partial, {}, protocol=protocol, filename="eval_partial.json")
+        write_evaluation(run_dir, partial, {}, protocol=protocol, filename=PARTIAL)
 
     results = evaluate_conditions(
         policy,
@@ -168,6 +175,7 @@ def main(cfg: DictConfig) -> None:
         rule=rule,
         on_result=save_partial,
         adaptive=adaptive,
+        done=done,
     )
     protocol["episode_s"] = next(iter(next(iter(results.values())).values()))["episode_s"]
     verdicts = check_criteria(results, criteria, IMPLICIT if IMPLICIT in descriptions else TRUE)

@@ -61,6 +61,7 @@ def evaluate_conditions(
     on_result: ResultCallback | None = None,
     adaptive: AdaptiveProbe | None = None,
     torch_threads: int | None = EVAL_TORCH_THREADS,
+    done: Mapping[str, Mapping[str, dict[str, Any]]] | None = None,
 ) -> dict[str, dict[str, dict[str, Any]]]:
     """``{condition: {description: summary}}`` for every condition and description probe.
 
@@ -74,6 +75,9 @@ def evaluate_conditions(
     ``descriptions=["adaptive"]`` alone gives exactly the adaptive rows of a run that also
     has the Oracle and No Adaptation rows; an empty list is refused. torch runs on
     ``torch_threads`` threads meanwhile (:mod:`embodyrl.eval.threads`; None: unchanged).
+    ``done``: results measured before under the same protocol (an interrupted run's); a
+    description whose results ``done`` holds for every condition of a command group is not
+    run again (the other groups' trials do not depend on it: each run rebuilds from ``seed``).
     """
     conds = as_conditions(conditions)
     names = [description_name(d) for d in descriptions]
@@ -88,16 +92,21 @@ def evaluate_conditions(
         )
     with threads_for_eval(torch_threads):
         return _evaluate(
-            policy, conds, names, trials, seed, env_cfg, num_steps, band, rule, on_result, adaptive
-        )
+            policy, conds, names, trials, seed, env_cfg, num_steps, band, rule, on_result,
+            adaptive, done or {},
+        )  # fmt: skip
 
 
 def _evaluate(
-    policy, conds, names, trials, seed, env_cfg, num_steps, band, rule, on_result, adaptive
+    policy, conds, names, trials, seed, env_cfg, num_steps, band, rule, on_result, adaptive, done
 ):
     results: dict[str, dict[str, dict[str, Any]]] = {c.name: {} for c in conds}
     for group in group_by_command(conds):
         for name in names:
+            if all(name in done.get(c.name, {}) for c in group):  # measured before
+                for cond in group:
+                    results[cond.name][name] = done[cond.name][name]
+                continue
             env = make_condition_env(group, trials, seed, env_cfg, band)
             if name == ADAPTIVE:
                 env.append_transform(adaptive.window())

@@ -63,3 +63,35 @@ def test_criteria_named_by_a_condition_set_are_that_sets(tmp_path):
         "nominal_lateral/vy", "nominal_turning/survival", "nominal_turning/yaw_rate",
         "nominal/tracking_xy",
     }  # fmt: skip
+
+
+def _evaluate(*args: str) -> subprocess.CompletedProcess:
+    cmd = [sys.executable, "recipes/evaluate_locomotion.py",
+           "checkpoint=artifacts/nominal_policy/policy.pt", "trials=2", "num_steps=5",
+           "eval_conditions=[nominal_forward,fr_leg_0.3]", "descriptions=[true,nominal]",
+           *args]  # fmt: skip
+    return subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=300)
+
+
+def test_an_interrupted_evaluation_resumes_and_measures_only_the_rest(tmp_path):
+    first = _evaluate(f"hydra.run.dir={tmp_path / 'a'}")
+    assert first.returncode == 0, first.stderr[-2000:]
+    whole = json.loads((tmp_path / "a" / "eval.json").read_text())["results"]
+    # a run killed after its Oracle rows (one env batch: both conditions command vx 0.5)
+    partial = json.loads((tmp_path / "a" / "eval_partial.json").read_text())
+    partial["results"] = {c: {"true": r["true"]} for c, r in partial["results"].items()}
+    run = tmp_path / "b"
+    run.mkdir()
+    (run / "eval_partial.json").write_text(json.dumps(partial))
+    again = _evaluate(f"resume={run}", f"hydra.run.dir={tmp_path / 'c'}")
+    assert again.returncode == 0, again.stderr[-2000:]
+    assert "(2 kept)" in again.stdout
+    measured = [line for line in again.stdout.splitlines() if ": survival " in line[:45]]
+    assert len(measured) == 2 and all("No Adaptation: survival" in line for line in measured)
+    assert json.loads((run / "eval.json").read_text())["results"] == whole  # as uninterrupted
+
+    other = _evaluate(f"resume={run}", "trials=3", f"hydra.run.dir={tmp_path / 'd'}")
+    assert other.returncode == 1
+    assert "its results were measured with trials=2, this run has 3" in other.stderr
+    missing = _evaluate(f"resume={tmp_path / 'none'}", f"hydra.run.dir={tmp_path / 'e'}")
+    assert missing.returncode == 1 and "no eval_partial.json there" in missing.stderr
