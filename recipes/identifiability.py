@@ -3,7 +3,9 @@
 
 python recipes/identifiability.py checkpoint=<policy.pt> out_dir=<dir>
 
-Writes ``<out_dir>/identifiability.json`` and prints the table; the results page
+Writes ``<out_dir>/identifiability.json`` and prints the table; each condition's row is saved
+to ``<out_dir>/identifiability_partial.json`` as it is ready, so the same command continues
+an interrupted run (with ``out_dir=`` given: the default is a new folder each run). The results page
 (``recipes/render_results.py``) shows the one at ``artifacts/paper_eval/identifiability.json``.
 """
 
@@ -51,6 +53,7 @@ def main(cfg: DictConfig) -> None:
             stride=cfg.stride,
             seed=cfg.seed,
             tick=lambda stage: (bar.set_postfix_str(stage), bar.update()),
+            partial=out_dir / "identifiability_partial.json",
         )
     data["protocol"]["command"] = shlex.join(["python", *sys.argv])
     out_dir.mkdir(parents=True, exist_ok=True)

@@ -20,11 +20,17 @@ Every body rolls out from the same seed as the reference, so its trials start al
 same noise: where the body never changes the physics (a restricted range the gait never
 reaches), its trajectories equal the reference's bit for bit. Each row therefore also reports
 how far the body's joint positions ever get from the reference's (``max_joint_pos_change``,
-radians, the truth, not the noisy observation) and in how many trials they differ at all.
+radians, the truth, not the noisy observation) and in how many trials they differ at all, and
+how many trials ended their episode within the rollout (a fall, or a physics blow-up that reset
+the env: the collector goes on with a new episode, so such trials mix two episodes).
+
+Each condition is classified as soon as it is rolled out; ``on_row`` hands each row over as it
+is ready (the recipe saves them), and ``done`` rows are not measured again (a rerun continues).
 """
 
 from __future__ import annotations
 
+import json
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -39,8 +45,10 @@ from embodyrl.embodiment.terms import JOINTS_PER_LEG, LEG_NAMES
 from embodyrl.eval.conditions import DEFAULT_BAND, as_conditions
 from embodyrl.eval.descriptions import description_name, probe_policy
 from embodyrl.eval.metrics import mean_interval
+from embodyrl.eval.partial import saved_under
 from embodyrl.eval.rollout import PROBE, run_trials
-from embodyrl.io import file_md5
+from embodyrl.io import atomic_write, file_md5
+from embodyrl.keys import BLOWUP, NEXT, TERMINATED
 from embodyrl.modules.loading import load_policy
 from embodyrl.provenance import git_commit
 from embodyrl.tasks.condition_env import make_condition_env
@@ -168,17 +176,22 @@ def rollout_observations(
     env_cfg: Mapping[str, Any] | None,
     description: str,
 ) -> TensorDict:
-    """The policy's ``joint_state`` [trials, steps - skip, J, 3] and ``body_state``, and the
-    true joint positions (``JOINT_POS``), on ``condition`` after the first ``skip`` steps (the
-    landing); the env is built from ``seed``, so every condition sees the same starts, nuisance
-    draws and noise."""
+    """[trials]: ``"steps"``, the policy's ``joint_state`` [trials, steps - skip, J, 3] and
+    ``body_state``, and the true joint positions (``JOINT_POS``), on ``condition`` after the
+    first ``skip`` steps (the landing); ``"ended"`` and ``"blew_up"``, whether a trial's episode
+    ended (fell or blew up) or blew up within the rollout. The env is built from ``seed``, so
+    every condition sees the same starts, nuisance draws and noise."""
     env = make_condition_env(condition, trials, seed, env_cfg, DEFAULT_BAND)
     try:
         fed = probe_policy(policy, description, env_cfg)
         rolled = run_trials(env, fed, steps, keep=(keys.JOINT_STATE, keys.BODY_STATE))
     finally:
         env.close()
-    return rolled["steps"][:, skip:].select(keys.JOINT_STATE, keys.BODY_STATE, JOINT_POS)
+    every = rolled["steps"]
+    blew_up = every[NEXT, BLOWUP].reshape(trials, -1).any(-1)
+    ended = every[NEXT, TERMINATED].reshape(trials, -1).any(-1) | blew_up
+    kept = every[:, skip:].select(keys.JOINT_STATE, keys.BODY_STATE, JOINT_POS)
+    return TensorDict({"steps": kept, "ended": ended, "blew_up": blew_up}, batch_size=[trials])
 
 
 def physics_change(body: torch.Tensor, reference: torch.Tensor) -> dict[str, float]:
@@ -188,6 +201,62 @@ def physics_change(body: torch.Tensor, reference: torch.Tensor) -> dict[str, flo
     return {
         "max_joint_pos_change": per_trial.max().item(),
         "trials_changed": (per_trial > 0).float().mean().item(),
+    }
+
+
+def condition_row(
+    cond: Condition,
+    observed: TensorDict,
+    reference: TensorDict,
+    windows: Sequence[int],
+    feature_sets: Sequence[str],
+    stride: int,
+    seed: int,
+) -> dict[str, Any]:
+    """One condition's row: the probed leg, the physics change, the trials whose episode
+    ended, and a classifier's held-out accuracy per window and feature set."""
+    leg = restricted_leg(cond)
+    cells = {}
+    for window in windows:
+        for fset in feature_sets:
+            pos, neg = (
+                window_features(
+                    side["steps"][keys.JOINT_STATE],
+                    side["steps"][keys.BODY_STATE],
+                    leg,
+                    FEATURE_SETS[fset],
+                    window,
+                    stride,
+                )
+                for side in (observed, reference)
+            )
+            cells[cell_name(fset, window)] = probe_accuracy(pos, neg, seed=seed)
+    change = physics_change(observed["steps"][JOINT_POS], reference["steps"][JOINT_POS])
+    ends = {
+        "episodes_ended": int(observed["ended"].sum()),
+        "blowups": int(observed["blew_up"].sum()),
+        "reference_episodes_ended": int(reference["ended"].sum()),
+    }
+    return {"probed": leg or "whole body", **change, **ends, "cells": cells}
+
+
+def identifiability_protocol(
+    checkpoint, description, reference, trials, steps, skip, stride, seed, windows, feature_sets
+) -> dict[str, Any]:
+    """What the rows depend on (the checkpoint by md5, the settings, the commit)."""
+    return {
+        "checkpoint": str(checkpoint),
+        "checkpoint_md5": file_md5(Path(checkpoint)),
+        "description": description_name(description),
+        "reference": reference,
+        "trials": trials,
+        "steps": steps,
+        "skip": skip,
+        "stride": stride,
+        "seed": seed,
+        "windows": list(windows),
+        "feature_sets": list(feature_sets),
+        "commit": git_commit(),
     }
 
 
@@ -205,12 +274,15 @@ def identifiability(
     stride: int = 5,
     seed: int = 999,
     tick: Callable[[str], None] | None = None,
+    partial: str | Path | None = None,
 ) -> dict[str, Any]:
     """Per condition, window and feature set, how well a classifier tells the condition from
     ``reference`` by the observations of ``checkpoint``'s policy fed ``description``
     (module docstring); the protocol (checkpoint md5, seeds, counts, commit) is included.
     ``tick(stage)`` is called after each rollout and after each condition's classifiers (a
-    progress bar of ``2 * len(conditions) + 1`` stages)."""
+    progress bar of ``2 * len(conditions) + 1`` stages). ``partial``: a JSON file that gets
+    each row as it is ready; the rows it holds from a run of the same protocol are kept and not
+    measured again (another protocol is refused, naming the setting)."""
     path = Path(checkpoint)
     if not path.is_file():
         raise FileNotFoundError(f"checkpoint={str(checkpoint)!r}: no such file")
@@ -235,58 +307,38 @@ def identifiability(
         raise ValueError("conditions=[]: give at least one condition to tell from the reference")
     if any(c.batch_key != ref.batch_key for c in conds):
         raise ValueError(f"every condition needs the reference's command ({ref.name})")
+    protocol = identifiability_protocol(
+        checkpoint, description, ref.name, trials, steps, skip, stride, seed, windows, feature_sets
+    )
+    remedy = "another out_dir, or delete it to start again"
+    done = {} if partial is None else saved_under(partial, protocol, "rows", remedy) or {}
     policy, state = load_policy(path)
-    name = description_name(description)
-    observed = {}
-    for cond in [ref, *conds]:
-        observed[cond.name] = rollout_observations(
-            policy,
-            cond,
-            trials=trials,
-            steps=steps,
-            skip=skip,
-            seed=seed,
-            env_cfg=state["config"].get("env"),
-            description=name,
-        )
+
+    def rollout(cond: Condition) -> TensorDict:
+        observed = rollout_observations(
+            policy, cond, trials=trials, steps=steps, skip=skip, seed=seed,
+            env_cfg=state["config"].get("env"), description=protocol["description"],
+        )  # fmt: skip
         if tick is not None:
             tick(f"rollout {cond.name}")
-    rows = {}
+        return observed
+
+    reference_obs, rows = rollout(ref), {}
     for cond in conds:
-        leg = restricted_leg(cond)
-        cells = {}
-        for window in windows:
-            for fset in feature_sets:
-                pos, neg = (
-                    window_features(
-                        observed[c][keys.JOINT_STATE],
-                        observed[c][keys.BODY_STATE],
-                        leg,
-                        FEATURE_SETS[fset],
-                        window,
-                        stride,
-                    )
-                    for c in (cond.name, ref.name)
-                )
-                cells[cell_name(fset, window)] = probe_accuracy(pos, neg, seed=seed)
-        change = physics_change(observed[cond.name][JOINT_POS], observed[ref.name][JOINT_POS])
-        rows[cond.name] = {"probed": leg or "whole body", **change, "cells": cells}
+        if cond.name in done:
+            rows[cond.name] = done[cond.name]
+            if tick is not None:
+                tick(f"rollout {cond.name} (kept)")
+                tick(f"classify {cond.name} (kept)")
+            continue
+        observed = rollout(cond)
+        rows[cond.name] = condition_row(
+            cond, observed, reference_obs, windows, feature_sets, stride, seed
+        )
+        if partial is not None:
+            atomic_write(partial, json.dumps({"protocol": protocol, "rows": rows}, indent=2))
         if tick is not None:
             tick(f"classify {cond.name}")
-    protocol = {
-        "checkpoint": str(checkpoint),
-        "checkpoint_md5": file_md5(path),
-        "description": name,
-        "reference": ref.name,
-        "trials": trials,
-        "steps": steps,
-        "skip": skip,
-        "stride": stride,
-        "seed": seed,
-        "windows": list(windows),
-        "feature_sets": list(feature_sets),
-        "commit": git_commit(),
-    }
     return {"protocol": protocol, "rows": rows}
 
 
@@ -295,7 +347,9 @@ __all__ = [
     "JOINT_POS",
     "TRUNK_COLUMNS",
     "cell_name",
+    "condition_row",
     "identifiability",
+    "identifiability_protocol",
     "physics_change",
     "probe_accuracy",
     "restricted_leg",

@@ -44,7 +44,25 @@ def identifiability_lines(data: dict, names: Mapping[str, str] | None = None) ->
         ]
         physics = f"{row['max_joint_pos_change']:.3f} | {row['trials_changed']:.2f}"
         lines.append(f"| {name} | {row['probed']} | {physics} | " + " | ".join(cells) + " |")
-    return lines
+    return lines + _ended_lines(data)
+
+
+def _ended_lines(data: dict) -> list[str]:
+    """The trials whose episode ended within the rollout, where the file counts them."""
+    rows = data["rows"]
+    if not all("episodes_ended" in row for row in rows.values()):
+        return []  # a file from before they were counted
+    ended = {n: r for n, r in rows.items() if r["episodes_ended"]}
+    reference = next(iter(rows.values()))["reference_episodes_ended"]
+    listed = ", ".join(
+        f"{n} {r['episodes_ended']} ({r['blowups']} blow-ups)" for n, r in ended.items()
+    )
+    return [
+        "",
+        f"Trials (of {data['protocol']['trials']}) whose episode ended within the rollout (a "
+        "fall or a physics blow-up; the env resets, so the rest of that trial is a new "
+        f"episode): the reference {reference}; {listed or 'no body'}.",
+    ]
 
 
 __all__ = ["identifiability_lines"]

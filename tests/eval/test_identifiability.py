@@ -202,3 +202,51 @@ def test_probe_is_seeded_and_leaves_the_callers_rng_alone():
     first = probe_accuracy(pos, neg, iterations=50, seed=4)
     assert torch.equal(torch.get_rng_state(), before)
     assert probe_accuracy(pos, neg, iterations=50, seed=4) == first
+
+
+SMALL_RUN = dict(trials=4, steps=12, skip=2, stride=2, windows=(1,), feature_sets=["q, qdot"])
+
+
+def test_rows_are_saved_as_they_come_and_a_rerun_measures_only_the_rest(
+    checkpoint, tmp_path, monkeypatch
+):
+    import embodyrl.eval.identifiability as module
+
+    partial = tmp_path / "partial.json"
+    whole = identifiability(checkpoint, ["fl_locked", "payload_7kg"], partial=partial, **SMALL_RUN)
+    saved = json.loads(partial.read_text())
+    assert json.dumps(saved["rows"]) == json.dumps(whole["rows"])
+    saved["rows"] = {"fl_locked": saved["rows"]["fl_locked"]}  # killed after its first row
+    partial.write_text(json.dumps(saved))
+    rolled, real = [], module.rollout_observations
+
+    def counted(policy, cond, **kwargs):
+        rolled.append(cond.name)
+        return real(policy, cond, **kwargs)
+
+    monkeypatch.setattr(module, "rollout_observations", counted)
+    again = identifiability(checkpoint, ["fl_locked", "payload_7kg"], partial=partial, **SMALL_RUN)
+    assert rolled == ["nominal_forward", "payload_7kg"]
+    assert json.dumps(again["rows"]) == json.dumps(whole["rows"])  # as one uninterrupted run
+    with pytest.raises(ValueError, match="measured with trials=4, this run has 6"):
+        identifiability(checkpoint, ["fl_locked"], partial=partial, **{**SMALL_RUN, "trials": 6})
+
+
+def test_a_trial_that_ends_its_episode_is_counted_in_its_row(checkpoint, monkeypatch):
+    import embodyrl.eval.identifiability as module
+    from embodyrl.keys import BLOWUP, NEXT
+
+    real, calls = module.run_trials, []
+
+    def one_blowup(env, policy, steps, **kwargs):
+        rolled = real(env, policy, steps, **kwargs)
+        calls.append(1)
+        if len(calls) == 2:  # the body's rollout (the reference's comes first): trial 1 blows up
+            rolled["steps"][NEXT, BLOWUP][1, 5] = True
+        return rolled
+
+    monkeypatch.setattr(module, "run_trials", one_blowup)
+    data = identifiability(checkpoint, ["payload_7kg"], **SMALL_RUN)
+    row = data["rows"]["payload_7kg"]
+    assert (row["episodes_ended"], row["blowups"], row["reference_episodes_ended"]) == (1, 1, 0)
+    assert "the reference 0; payload_7kg 1 (1 blow-ups)." in identifiability_lines(data)[-1]
