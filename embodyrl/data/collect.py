@@ -5,9 +5,10 @@ the chunk's first trajectory id, so a chunk's data does not depend on what ran b
 Each env holds one trajectory's grid embodiment (:class:`~embodyrl.data.grid.CollectionGrid`)
 with the nuisance terms of the base policy's training (friction, gains, strength, pushes,
 gravity, offsets, initial pose, sensor noise) drawn from their full ranges, or with those of
-the evaluation band (``nuisance_terms="band"``); a robot that falls
-is reset and goes on in the same embodiment. A finished chunk is written and recorded before
-the next starts, so Ctrl-C or a kill loses only the chunk in flight and a rerun continues.
+the evaluation band (``nuisance_terms="band"``); a robot that falls is reset and goes on in
+the same embodiment, and so does one whose physics blew up (the card's ``episode_ends`` counts
+both: ``falls``, ``blowups``). A finished chunk is written and recorded before the next starts,
+so Ctrl-C or a kill loses only the chunk in flight and a rerun continues.
 A collection holds its folder's lock (:class:`~embodyrl.locks.FolderLock`) from start to end:
 a second collection into the same folder stops at once, naming the first one's PID. Each
 chunk's disk space is reserved before it is written (a full disk is a named ``ENOSPC``, not a
@@ -55,10 +56,13 @@ from embodyrl.envs import Go2EnvConfig
 from embodyrl.envs.description import column_indices
 from embodyrl.io import file_sha256, read_json, write_json
 from embodyrl.keys import (
+    BLOWUP,
     BODY_DESCRIPTION,
     HISTORY,
     JOINT_DESCRIPTION,
+    NEXT,
     STEP_COUNT,
+    TERMINATED,
     embodiment_term,
 )
 from embodyrl.locks import FolderLock
@@ -177,6 +181,7 @@ class Collection:
         self.split = split_trajectories(cfg.trajectories, cfg.val_fraction)
         self.card = self._card()
         self.storage: DatasetStorage | None = None  # opened by run(), under the folder's lock
+        self.chunk_ends = {"falls": 0, "blowups": 0}  # of the chunk collect_chunk rolled last
 
     def _card(self) -> dict:
         cfg = asdict(self.cfg)
@@ -244,7 +249,7 @@ class Collection:
                     self.storage.reserve(chunk)  # a full disk stops before the chunk's work
                     self.storage.write(chunk, self.collect_chunk(chunk))
                     bar.update(len(chunk))
-                    self.write_card(time.time() - started)
+                    self.write_card(time.time() - started, self.chunk_ends)
             return read_json(self.root / CARD, "dataset card")
 
     def collect_chunk(self, trajs: Sequence[int]) -> TensorDict:
@@ -264,14 +269,19 @@ class Collection:
             trust_policy=True,
             auto_register_policy_transforms=False,
         )
-        parts = [step_rows(batch, self.encoder) for batch in collector]
+        parts, ends = [], torch.zeros(2, dtype=torch.long)
+        for batch in collector:
+            parts.append(step_rows(batch, self.encoder))
+            ends += torch.stack([batch[NEXT, TERMINATED].sum(), batch[NEXT, BLOWUP].sum()])
         collector.shutdown()
+        self.chunk_ends = {"falls": int(ends[0]), "blowups": int(ends[1])}  # the card adds them
         rows = torch.cat(parts, dim=1)[:, :steps]
         rows.set(TRAJ, torch.as_tensor(trajs, dtype=torch.int64)[:, None].expand(n, steps))
         return rows
 
-    def write_card(self, seconds: float) -> None:
-        """Rewrite the card with the counts so far (``seconds``: the chunk just written)."""
+    def write_card(self, seconds: float, ends: Mapping[str, int] | None = None) -> None:
+        """Rewrite the card with the counts so far (``seconds`` and ``ends``, its falls and
+        physics blow-ups, each of which reset that env: the chunk just written)."""
         progress = read_progress(self.root)
         done = progress["finished"]
         finished = set(done)
@@ -293,6 +303,8 @@ class Collection:
         }
         card["commits"] = sorted(set(previous.get("commits", [])) | {git_commit()})
         card["collect_seconds"] = round(previous.get("collect_seconds", 0.0) + seconds, 2)
+        before = previous.get("episode_ends", {"falls": 0, "blowups": 0})
+        card["episode_ends"] = {k: before[k] + (ends or {}).get(k, 0) for k in before}
         card["progress_file"] = PROGRESS
         card["data_sha256"] = data_sha256(progress["sha256"]) if progress["sha256"] else None
         write_json(old, card)

@@ -51,6 +51,29 @@ def test_ctrl_c_keeps_finished_chunks_and_a_rerun_completes_identically(
     card = Collection(tiny_config(root, env=TINY_ENV)).run()
     assert _finished(root) == list(range(10)) and card["counts"]["trajectories_finished"] == 10
     _assert_same_rows(root, tiny_dataset)  # same data as the uninterrupted collection
+    whole = json.loads((tiny_dataset / "card.json").read_text())
+    assert card["episode_ends"] == whole["episode_ends"]  # each chunk counted once
+
+
+def test_the_card_counts_the_falls_and_blowups_that_reset_an_env(tmp_path, monkeypatch):
+    import embodyrl.data.collect as collect
+    from embodyrl.keys import BLOWUP, NEXT, TERMINATED
+
+    plain = Collection(tiny_config(tmp_path / "plain", env=TINY_ENV)).run()["episode_ends"]
+    flagged = []
+
+    class Flagged(collect.Collector):  # the first batch reports one fall and one blow-up
+        def __iter__(self):
+            for batch in super().__iter__():
+                if not flagged:
+                    batch[NEXT, TERMINATED][0, 2] = True
+                    batch[NEXT, BLOWUP][1, 3] = True
+                    flagged.append(True)
+                yield batch
+
+    monkeypatch.setattr(collect, "Collector", Flagged)
+    card = Collection(tiny_config(tmp_path / "flagged", env=TINY_ENV)).run()
+    assert card["episode_ends"] == {"falls": plain["falls"] + 1, "blowups": plain["blowups"] + 1}
 
 
 def test_killed_collection_resumes_without_losing_or_duplicating(tmp_path):
