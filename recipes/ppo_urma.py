@@ -92,6 +92,8 @@ def main(cfg: DictConfig) -> None:
     evaluator = _evaluator(cfg)
     with FolderLock(run_dir, "run folder"):
         trainer = PPOTrainer(cfg, run_dir, evaluator)
+        latest = trainer.checkpoints.dir / LATEST
+        say(f"if it stops (even killed): python recipes/ppo_urma.py resume={latest}")
         try:
             metrics = trainer.train()
         finally:

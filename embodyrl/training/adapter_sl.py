@@ -171,6 +171,7 @@ def run_recipe(cfg: dict, output_dir: str | Path, overrides: list[str]) -> int:
     if cfg.get("threads"):
         torch.set_num_threads(int(cfg["threads"]))
     run_dir = Path(cfg["resume"] or output_dir)
+    say(f"if it stops (even killed): python recipes/adapter_sl.py resume={run_dir}")
     try:
         result = train_adapter(cfg, run_dir)
     finally:

@@ -323,8 +323,10 @@ def test_the_recipe_trains_prints_its_result_and_how_to_resume(tiny_dataset, tmp
     assert run_recipe(cfg(tiny_dataset, "train.max_steps=10", "threads=2"), run, []) == 0
     assert torch.get_num_threads() == 2
     out = capsys.readouterr().out.splitlines()
-    assert out[0] == f"resume with: python recipes/adapter_sl.py resume={run}"
-    result = dict(line.split(": ", 1) for line in out[1:-1])
+    # said first, for a run killed without a word, and again at its end
+    assert out[0] == f"if it stops (even killed): python recipes/adapter_sl.py resume={run}"
+    assert out[1] == f"resume with: python recipes/adapter_sl.py resume={run}"
+    result = dict(line.split(": ", 1) for line in out[2:-1])
     assert list(result) == sorted(result)
     assert result["run_dir"] == str(run) and result["step"] == "10"
     assert result["stopped"] == "max_steps"
