@@ -46,7 +46,7 @@ train:
   weight_decay: 0.0
   max_grad_norm: 1.0
   max_steps: 20000
-  max_minutes: null         # stop (and checkpoint) after this much wall-clock
+  max_minutes: null         # stop (and checkpoint) after this much training, all sessions
   eval_every: 250           # steps between validations (and checkpoints)
   val_windows: 8192         # validation windows, evenly spaced over the split (null: all)
   patience: 10              # stop after this many validations without a new best

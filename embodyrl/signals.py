@@ -99,11 +99,11 @@ def exit_code(signum: int) -> int:
 
 
 class Interrupted(Exception):
-    """A run stopped by a signal after saving (``signum``): what called it must not count the
+    """A run stopped by a signal (``signum``), after its save: what called it must not count the
     run as finished, and the command exits with :attr:`exit_code`."""
 
     def __init__(self, signum: int, what: str = "the run"):
-        super().__init__(f"{what} was stopped by {signal_name(signum)} after saving")
+        super().__init__(f"{what} was stopped by {signal_name(signum)} (its last save is kept)")
         self.signum = int(signum)
 
     @property

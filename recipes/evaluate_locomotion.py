@@ -137,6 +137,7 @@ def main(cfg: DictConfig) -> None:
         "policy_md5s": sorted(checkpoint_digests(cfg.checkpoint, file_md5)),
         "checkpoint_sha256": file_sha256(cfg.checkpoint),
         "trials": cfg.trials,
+        "num_steps": cfg.num_steps,
         "seed": cfg.seed,
         "descriptions": descriptions,
         "band": None if band is None else dataclasses.asdict(band),

@@ -4,8 +4,9 @@
 python recipes/identifiability.py checkpoint=<policy.pt> out_dir=<dir>
 
 Writes ``<out_dir>/identifiability.json`` and prints the table; each condition's row is saved
-to ``<out_dir>/identifiability_partial.json`` as it is ready, so the same command continues
-an interrupted run (with ``out_dir=`` given: the default is a new folder each run). The results page
+to ``<out_dir>/identifiability_partial.json`` as it is ready (removed once the final file is
+written), so the same command with the ``out_dir=`` it prints continues an interrupted run (the
+default out_dir is a new folder each run). The results page
 (``recipes/render_results.py``) shows the one at ``artifacts/paper_eval/identifiability.json``.
 """
 
@@ -39,6 +40,9 @@ def main(cfg: DictConfig) -> None:
     check_output_dir("out_dir", out_dir)
     bodies = OmegaConf.to_container(cfg.bodies, resolve=True)
     total = 2 * len(as_conditions([cfg.reference, *bodies])) - 1  # rollouts, then classifiers
+    partial = out_dir / "identifiability_partial.json"
+    print(f"rows are saved to {partial} as they come; if stopped, run the same command with "
+          f"out_dir={out_dir}", flush=True)  # fmt: skip
     with tqdm(total=total, desc="identifiability", unit="stage") as bar:
         data = identifiability(
             cfg.checkpoint,
@@ -53,11 +57,12 @@ def main(cfg: DictConfig) -> None:
             stride=cfg.stride,
             seed=cfg.seed,
             tick=lambda stage: (bar.set_postfix_str(stage), bar.update()),
-            partial=out_dir / "identifiability_partial.json",
+            partial=partial,
         )
     data["protocol"]["command"] = shlex.join(["python", *sys.argv])
     out_dir.mkdir(parents=True, exist_ok=True)
     path = atomic_write(out_dir / "identifiability.json", json.dumps(data, indent=2) + "\n")
+    partial.unlink(missing_ok=True)  # the whole run is in the final file
     print("\n".join(identifiability_lines(data)))
     print(f"results: {path}")
 

@@ -137,6 +137,19 @@ def training_setup(policy_state: Mapping[str, Any], cfg: CollectConfig) -> tuple
     return env_cfg, terms
 
 
+def _added_ends(previous: Mapping[str, Any], ends: Mapping[str, int] | None) -> dict | None:
+    """The card's falls and blow-ups with a chunk's ``ends`` added; None (unknown) when the
+    previous card has finished trajectories but predates the count."""
+    if "episode_ends" not in previous:
+        if (previous.get("counts") or {}).get("trajectories_finished"):
+            return None
+        previous = {"episode_ends": {"falls": 0, "blowups": 0}}
+    before = previous["episode_ends"]
+    if before is None:
+        return None
+    return {k: before[k] + (ends or {}).get(k, 0) for k in before}
+
+
 def step_rows(batch: TensorDict, encoder: torch.nn.Module) -> TensorDict:
     """The dataset rows of a collector batch [n, t]: features of the newest step and the
     truth of its observation."""
@@ -269,12 +282,13 @@ class Collection:
             trust_policy=True,
             auto_register_policy_transforms=False,
         )
-        parts, ends = [], torch.zeros(2, dtype=torch.long)
+        parts, ends = [], []
         for batch in collector:
             parts.append(step_rows(batch, self.encoder))
-            ends += torch.stack([batch[NEXT, TERMINATED].sum(), batch[NEXT, BLOWUP].sum()])
+            ends.append(torch.cat([batch[NEXT, TERMINATED], batch[NEXT, BLOWUP]], dim=-1))
         collector.shutdown()
-        self.chunk_ends = {"falls": int(ends[0]), "blowups": int(ends[1])}  # the card adds them
+        kept = torch.cat(ends, dim=1)[:, :steps].sum((0, 1))  # the steps stored, not the tail
+        self.chunk_ends = {"falls": int(kept[0]), "blowups": int(kept[1])}  # the card adds them
         rows = torch.cat(parts, dim=1)[:, :steps]
         rows.set(TRAJ, torch.as_tensor(trajs, dtype=torch.int64)[:, None].expand(n, steps))
         return rows
@@ -303,8 +317,7 @@ class Collection:
         }
         card["commits"] = sorted(set(previous.get("commits", [])) | {git_commit()})
         card["collect_seconds"] = round(previous.get("collect_seconds", 0.0) + seconds, 2)
-        before = previous.get("episode_ends", {"falls": 0, "blowups": 0})
-        card["episode_ends"] = {k: before[k] + (ends or {}).get(k, 0) for k in before}
+        card["episode_ends"] = _added_ends(previous, ends)
         card["progress_file"] = PROGRESS
         card["data_sha256"] = data_sha256(progress["sha256"]) if progress["sha256"] else None
         write_json(old, card)

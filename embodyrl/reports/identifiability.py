@@ -55,7 +55,8 @@ def _ended_lines(data: dict) -> list[str]:
     ended = {n: r for n, r in rows.items() if r["episodes_ended"]}
     reference = next(iter(rows.values()))["reference_episodes_ended"]
     listed = ", ".join(
-        f"{n} {r['episodes_ended']} ({r['blowups']} blow-ups)" for n, r in ended.items()
+        f"{n} {r['episodes_ended']} ({r['blowups']} blow-up{'' if r['blowups'] == 1 else 's'})"
+        for n, r in ended.items()
     )
     return [
         "",

@@ -227,7 +227,7 @@ def train_adapter(cfg: dict, run_dir: str | Path) -> dict:
 def finished_reason(state: dict, t: AdapterTrainConfig) -> tuple[str, str] | None:
     """``(stopped, why)`` when the run that saved ``state`` has nothing left to train under
     ``t`` (early stopping, its step budget, or its time budget over all sessions), else None."""
-    if state.get("stopped") == "early_stopping":
+    if state.get("stopped") == "early_stopping" or state["bad_evals"] >= t.patience:
         return "early_stopping", f"early stopping at step {state['step']}"
     if state["step"] >= t.max_steps:
         return "max_steps", f"train.max_steps={t.max_steps} reached"

@@ -9,7 +9,7 @@ variant (atomically): the protocol (dataset and its card's hash and counts, the 
 sha256 from the card, budget, seed, commit) and per variant the best validation RMSE per
 target group (:class:`embodyrl.data.targets.GroupErrors`: ``<group>_norm`` normalised, as
 the loss sees it; ``<group>`` in description units; ``all_norm`` over all normalised
-channels), the steps done, its training time (all sessions), the parameter count and
+channels), the steps done, the wall-clock of its training calls, the parameter count and
 which budget stopped it (a time budget favours fast encoders: compare ``steps``), and for an
 explicit adapter its errors body by body (:mod:`embodyrl.data.body_errors`: the restricted
 leg's range width and the trunk mass, on bodies whose restriction reaches the gait and on those
@@ -24,6 +24,7 @@ SIGHUP) stops the sweep after the variant in flight saves; that variant is not r
 from __future__ import annotations
 
 import json
+import time
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -45,6 +46,7 @@ __all__ = ["RESULT", "SWEEPS", "WINDOWS", "run_named_sweep", "run_sweep", "sweep
 
 RESULT = "sweep_result.json"  # a finished variant's entry, in its run folder
 BODY_STRIDE = 10  # body_errors on every 10th validation window
+STATE = "sweep_state.json"  # wall-clock of the variant's training calls so far
 WINDOWS = (5, 10, 20, 50, 100)
 
 #: The named sweeps: variant name -> overrides of the ``adapter:`` section.
@@ -102,14 +104,29 @@ def _write_json(path: Path, value: dict) -> None:
     atomic_write(path, json.dumps(to_plain(value), indent=2, sort_keys=False) + "\n")
 
 
+def _spent_seconds(run_dir: Path) -> float:
+    """Seconds of the variant's earlier training calls; a call killed midway counts up to its
+    last ``latest.pt`` (what it did after that is lost and redone)."""
+    state = _read_json(run_dir / STATE) or {"seconds": 0.0}
+    if state.get("running_since") is not None and (run_dir / LATEST).is_file():
+        end = (run_dir / LATEST).stat().st_mtime
+        state["seconds"] += max(0.0, end - state["running_since"])
+    return float(state["seconds"])
+
+
 def _train_variant(cfg: dict, run_dir: Path, name: str) -> tuple[dict, float]:
-    """``train_adapter`` to the budget (its time budget counts every session, so a killed and
-    rerun variant trains no longer); (its result, its training seconds). A variant stopped by
-    a signal raises :class:`~embodyrl.signals.Interrupted`: it is not recorded as finished."""
+    """``train_adapter`` to the budget (its ``max_minutes`` counts the training of every
+    session, so a killed and rerun variant trains no longer); (its result, the seconds of its
+    ``train_adapter`` calls so far). A variant stopped by a signal raises
+    :class:`~embodyrl.signals.Interrupted`: it is not recorded as finished."""
+    spent, start = _spent_seconds(run_dir), time.time()
+    _write_json(run_dir / STATE, {"seconds": spent, "running_since": start})
     result = train_adapter(cfg, run_dir)
+    spent += time.time() - start
+    _write_json(run_dir / STATE, {"seconds": spent, "running_since": None})
     if result.get("signal") is not None:
         raise Interrupted(result["signal"], f"sweep variant {name!r}")
-    return result, float(load_checkpoint(run_dir / LATEST).get("wall_clock_s", 0.0))
+    return result, spent
 
 
 def _entry(result: dict, run_dir: Path, overrides: Mapping, budget: dict, seconds: float):

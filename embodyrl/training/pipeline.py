@@ -166,7 +166,9 @@ def _load_state(path: Path, names: list[str]) -> dict:
 
 Runner = Callable[[dict, Path], bool]
 """``runner(cfg, stage_dir) -> finished``: runs one stage (resuming from what ``stage_dir``
-holds); False when it stopped early (a time budget), so the pipeline stops there too. A stage
+holds); False when it is not finished, so the pipeline stops there too (a PPO stage is finished
+at its frames, its time budget or its criteria; an adapter stage at its steps, early stopping
+or its time budget; a collection when every trajectory is in). A stage
 stopped by a signal raises :class:`~embodyrl.signals.Interrupted` (after its save): it is not
 done, and the command exits with 128 + the signal."""
 
@@ -186,7 +188,7 @@ def ppo_runner(make_evaluator: Callable[[dict], Any] | None = None) -> Runner:
         trainer.train()
         if trainer.interrupted is not None:
             raise Interrupted(trainer.interrupted, "the stage")
-        return trainer.counters["frames"] >= trainer.cfg.total_frames
+        return trainer.stop_reason() is not None  # its frames, its time budget or its criteria
 
     return run
 

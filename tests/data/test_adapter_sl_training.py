@@ -350,6 +350,12 @@ def test_a_finished_run_run_again_trains_and_writes_nothing(tiny_dataset, tmp_pa
     again = train_adapter(early, tmp_path)  # early stopping is an end, not a pause
     assert again == first and again["stopped"] == "early_stopping"
     assert {f: (tmp_path / f).read_bytes() for f in files} == files
+    state = torch.load(tmp_path / "latest.pt", weights_only=True)
+    state.pop("stopped")  # a checkpoint from before it was recorded: its patience tells
+    save_checkpoint(tmp_path / "latest.pt", state)
+    files = {f: (tmp_path / f).read_bytes() for f in files}
+    assert train_adapter(early, tmp_path)["stopped"] == "early_stopping"
+    assert {f: (tmp_path / f).read_bytes() for f in files} == files
     train_adapter(cfg(tiny_dataset, "train.max_steps=20"), tmp_path / "b")
     files = (tmp_path / "b" / "latest.pt").read_bytes()
     assert train_adapter(cfg(tiny_dataset, "train.max_steps=20"), tmp_path / "b")["step"] == 20

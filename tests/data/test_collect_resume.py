@@ -12,8 +12,10 @@ import time
 import pytest
 import torch
 
+import embodyrl.data.collect as collect
 from embodyrl.data import Collection, EmbodimentDataset
 from embodyrl.data.dataset import PROGRESS
+from embodyrl.keys import BLOWUP, NEXT, TERMINATED
 from tests.data.conftest import ROOT, tiny_config
 
 TINY_ENV = {"episode_length": 10}
@@ -44,6 +46,7 @@ def test_ctrl_c_keeps_finished_chunks_and_a_rerun_completes_identically(
         return real(self, trajs)
 
     monkeypatch.setattr(Collection, "collect_chunk", interrupted)
+    monkeypatch.setattr(collect, "Collector", _one_fall_a_chunk())
     with pytest.raises(KeyboardInterrupt):
         Collection(tiny_config(root, env=TINY_ENV)).run()
     assert _finished(root) == [0, 1, 2, 3, 4]
@@ -51,14 +54,36 @@ def test_ctrl_c_keeps_finished_chunks_and_a_rerun_completes_identically(
     card = Collection(tiny_config(root, env=TINY_ENV)).run()
     assert _finished(root) == list(range(10)) and card["counts"]["trajectories_finished"] == 10
     _assert_same_rows(root, tiny_dataset)  # same data as the uninterrupted collection
-    whole = json.loads((tiny_dataset / "card.json").read_text())
-    assert card["episode_ends"] == whole["episode_ends"]  # each chunk counted once
+    plain = json.loads((tiny_dataset / "card.json").read_text())["episode_ends"]
+    # two chunks of 5, each reporting one more fall: each counted once, the stopped one too
+    assert card["episode_ends"] == {"falls": plain["falls"] + 2, "blowups": plain["blowups"]}
+
+
+def _one_fall_a_chunk():
+    """A collector whose first batch reports one more fall (env 0, step 2)."""
+
+    class OneFall(collect.Collector):
+        def __iter__(self):
+            for i, batch in enumerate(super().__iter__()):
+                if i == 0:
+                    batch[NEXT, TERMINATED][0, 2] = True
+                yield batch
+
+    return OneFall
+
+
+def test_a_card_from_before_the_count_says_unknown_not_zero():
+    ends = {"falls": 1, "blowups": 0}
+    assert collect._added_ends({}, ends) == ends  # a new dataset
+    assert collect._added_ends({"episode_ends": {"falls": 2, "blowups": 1}}, ends) == {
+        "falls": 3, "blowups": 1,
+    }  # fmt: skip
+    old = {"counts": {"trajectories_finished": 5}}  # finished chunks, never counted
+    assert collect._added_ends(old, ends) is None
+    assert collect._added_ends({"episode_ends": None}, ends) is None
 
 
 def test_the_card_counts_the_falls_and_blowups_that_reset_an_env(tmp_path, monkeypatch):
-    import embodyrl.data.collect as collect
-    from embodyrl.keys import BLOWUP, NEXT, TERMINATED
-
     plain = Collection(tiny_config(tmp_path / "plain", env=TINY_ENV)).run()["episode_ends"]
     flagged = []
 

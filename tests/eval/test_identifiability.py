@@ -181,6 +181,8 @@ def test_recipe_writes_the_json(checkpoint, tmp_path):
     assert list(data["rows"]) == ["fr_leg_0.1"]
     assert "| fr_leg_0.1 | FR |" in done.stdout
     assert data["protocol"]["command"].startswith("python recipes/identifiability.py")
+    assert f"run the same command with out_dir={out}" in done.stdout
+    assert not (out / "identifiability_partial.json").exists()  # the final file holds it all
 
 
 def test_physics_change_is_zero_only_where_no_trial_moved():
@@ -249,4 +251,4 @@ def test_a_trial_that_ends_its_episode_is_counted_in_its_row(checkpoint, monkeyp
     data = identifiability(checkpoint, ["payload_7kg"], **SMALL_RUN)
     row = data["rows"]["payload_7kg"]
     assert (row["episodes_ended"], row["blowups"], row["reference_episodes_ended"]) == (1, 1, 0)
-    assert "the reference 0; payload_7kg 1 (1 blow-ups)." in identifiability_lines(data)[-1]
+    assert "the reference 0; payload_7kg 1 (1 blow-up)." in identifiability_lines(data)[-1]

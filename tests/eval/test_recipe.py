@@ -90,8 +90,8 @@ def test_an_interrupted_evaluation_resumes_and_measures_only_the_rest(tmp_path):
     assert len(measured) == 2 and all("No Adaptation: survival" in line for line in measured)
     assert json.loads((run / "eval.json").read_text())["results"] == whole  # as uninterrupted
 
-    other = _evaluate(f"resume={run}", "trials=3", f"hydra.run.dir={tmp_path / 'd'}")
+    other = _evaluate(f"resume={run}", "num_steps=6", f"hydra.run.dir={tmp_path / 'd'}")
     assert other.returncode == 1
-    assert "its results were measured with trials=2, this run has 3" in other.stderr
+    assert "its results were measured with num_steps=5, this run has 6" in other.stderr
     missing = _evaluate(f"resume={tmp_path / 'none'}", f"hydra.run.dir={tmp_path / 'e'}")
     assert missing.returncode == 1 and "no eval_partial.json there" in missing.stderr

@@ -127,6 +127,13 @@ def test_unknown_names_are_named(dataset, tmp_path, calls):
     assert calls == []
 
 
+def test_a_killed_call_counts_its_minutes_up_to_its_last_checkpoint(tmp_path):
+    (tmp_path / sweep.LATEST).write_bytes(b"")
+    end = (tmp_path / sweep.LATEST).stat().st_mtime
+    sweep._write_json(tmp_path / sweep.STATE, {"seconds": 60.0, "running_since": end - 30.0})
+    assert sweep._spent_seconds(tmp_path) == pytest.approx(90.0)
+
+
 def test_a_variant_stopped_by_a_signal_is_not_recorded_and_the_rerun_finishes_it(
     dataset, tmp_path, monkeypatch
 ):

@@ -144,7 +144,7 @@ def test_a_stage_stopped_by_a_signal_is_not_done_and_the_command_exits_128_plus_
             raise Interrupted(signal.SIGTERM, "the stage")
         return True
 
-    stopped = "[pipeline smoke] stage 2/3 second was stopped by SIGTERM after saving"
+    stopped = "[pipeline smoke] stage 2/3 second was stopped by SIGTERM (its last save is kept)"
     with pytest.raises(Interrupted, match=re.escape(stopped)):
         run_pipeline(spec, {"ppo_urma": stopped_in_second}, progress=lambda _: None)
     assert json.loads((tmp_path / "p" / PIPELINE_STATE).read_text())["done"] == ["first"]
@@ -153,6 +153,17 @@ def test_a_stage_stopped_by_a_signal_is_not_done_and_the_command_exits_128_plus_
         recipe()
     assert stop.value.code == 143
     assert ran == ["1_first", "2_second", "2_second"]  # the rerun went on where it stopped
+
+
+def test_a_ppo_stage_that_spends_its_time_budget_is_done(tmp_path):
+    """Its budget is an end, as an adapter stage's is (a rerun would find nothing to train)."""
+    spec = {"name": "timed", "run_dir": str(tmp_path / "t"), "stages": [
+        {"name": "only", "overrides": ["preset=smoke", "logging.wandb_mode=disabled", "threads=1",
+                                       "total_frames=100000", "max_minutes=1e-6"]}]}  # fmt: skip
+    out = run_pipeline(spec, progress=lambda _: None)
+    assert out == tmp_path / "t" / "1_only" / "checkpoints" / "latest.pt"
+    assert load_checkpoint(out)["counters"]["frames"] < 100000  # stopped by the budget
+    assert json.loads((tmp_path / "t" / PIPELINE_STATE).read_text())["done"] == ["only"]
 
 
 def test_a_signal_in_an_adapter_stage_leaves_it_to_the_rerun(tmp_path, monkeypatch):
