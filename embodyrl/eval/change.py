@@ -5,12 +5,14 @@ starts ``at_s`` seconds into the episode) splits into ``before`` (steps ``[0, k)
 ``after`` (steps ``[k, T)``, started from the state at the change). Each part gets the full
 :func:`~embodyrl.eval.metrics.trial_metrics`; a trial that failed before the change counts as
 failed at the first step after it (zero return, distance and time alive after the change), so
-the after-change numbers never forget a trial the change did not meet. ``alive_at_change``
-says how many it met.
+the after-change numbers never forget a trial the change did not meet (its fall, not that
+step's blow-up or joint speeds, which belong to the next episode). ``alive_at_change`` says how
+many it met.
 """
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import torch
@@ -18,7 +20,7 @@ from tensordict import TensorDict
 
 from embodyrl.eval.metrics import FailureRule, summarize, trial_metrics
 from embodyrl.eval.rollout import PROBE, PROBED
-from embodyrl.keys import NEXT, TERMINATED
+from embodyrl.keys import BLOWUP, NEXT, TERMINATED
 
 BEFORE, AFTER = "before_change", "after_change"
 
@@ -33,10 +35,19 @@ def split_trajectory(traj: TensorDict, index: int, fail_step: torch.Tensor) -> t
     before = TensorDict({"steps": steps[:, :index], "start": traj["start"]}, batch_size=traj.shape)
     after_steps = steps[:, index:].clone()
     at_change = steps[:, index - 1].get(NEXT).get(PROBE).select(*PROBED)
-    done = after_steps.get((NEXT, TERMINATED))
     failed_before = fail_step < index
-    done[:, 0] |= failed_before.reshape(-1, *([1] * (done.dim() - 2)))
+    flag = failed_before.reshape(-1, *([1] * (after_steps.get((NEXT, TERMINATED)).dim() - 2)))
+    done = after_steps.get((NEXT, TERMINATED))
+    done[:, 0] |= flag
     after_steps.set((NEXT, TERMINATED), done)
+    # its first step after the change belongs to the next episode (the env was reset): none of
+    # that step's blow-up or joint speeds are the failed trial's
+    blowup = after_steps.get((NEXT, BLOWUP))
+    blowup[:, 0] &= ~flag
+    after_steps.set((NEXT, BLOWUP), blowup)
+    qdot = after_steps.get((NEXT, PROBE, "joint_vel"))
+    qdot[:, 0] = torch.where(failed_before.unsqueeze(-1), math.nan, qdot[:, 0])
+    after_steps.set((NEXT, PROBE, "joint_vel"), qdot)
     after = TensorDict({"steps": after_steps, "start": at_change}, batch_size=traj.shape)
     return before, after
 

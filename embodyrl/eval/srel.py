@@ -42,11 +42,15 @@ def srel_point(
     model: Mapping[str, Any], oracle: Mapping[str, Any], no_adaptation: Mapping[str, Any]
 ) -> dict[str, Any]:
     """``{status, s_rel (None unless gap), return, oracle_return, no_adaptation_return}``."""
-    status = gap_status(oracle, no_adaptation)
-    s = share_closed(model["return"], oracle["return"], no_adaptation["return"])
+    status = gap_status(oracle, no_adaptation)  # a gap first: with none the share is undefined
+    s = (
+        share_closed(model["return"], oracle["return"], no_adaptation["return"])
+        if status == GAP
+        else None
+    )
     return {
         "status": status,
-        "s_rel": s if status == GAP else None,
+        "s_rel": s,
         "return": model["return"],
         "oracle_return": oracle["return"],
         "no_adaptation_return": no_adaptation["return"],

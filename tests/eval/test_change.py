@@ -9,6 +9,7 @@ import torch
 
 from embodyrl.eval.change import AFTER, BEFORE, summarize_split
 from embodyrl.eval.locomotion import evaluate_trials
+from embodyrl.eval.metrics import summarize
 from embodyrl.tasks.condition_env import change_index, make_condition_env
 from embodyrl.tasks.conditions import parse_condition, resolve_conditions
 from tests.eval.scripted_robot import ScriptedRobot, still_policy
@@ -117,6 +118,27 @@ def test_metrics_split_at_the_change_with_known_answers():
     assert s[BEFORE]["survival"] == pytest.approx(2 / 3)
     assert s[AFTER]["survival"] == pytest.approx(1 / 3)
     assert s[AFTER]["episode_s"] == pytest.approx((T - k) * DT)
+
+
+def test_a_trial_failed_before_the_change_takes_nothing_from_the_next_episode():
+    """Its first after-change step is the reset episode's: a spike or blow-up there is not its."""
+    from embodyrl.eval.change import split_metrics
+    from embodyrl.eval.metrics import trial_metrics
+    from embodyrl.eval.rollout import PROBE, run_trials
+    from embodyrl.keys import BLOWUP, NEXT
+
+    k, env = 20, walkers([None, 10])  # env 1 falls on step 10 and is reset
+    traj = run_trials(env, still_policy(), T)
+    steps = traj["steps"]
+    steps[NEXT, PROBE, "joint_vel"][1, k] = 30.0  # the next episode's spike, at the change
+    steps[NEXT, BLOWUP][1, k] = True
+    whole = trial_metrics(traj, DT, env.cfg.rewards)
+    after = split_metrics(traj, k, whole["fail_step"], DT, env.cfg.rewards)[AFTER]
+    assert after["failed"].tolist() == [False, True] and after["fell"].tolist() == [False, True]
+    assert after["overspeed"].tolist() == [False, False]
+    assert after["blowup"].tolist() == [False, False]
+    assert torch.isnan(after["joint_speed"][1]).all()  # none of its speeds after the change
+    assert summarize(after, DT)["joint_speed_max"] == pytest.approx(1.0)  # env 0's alone
 
 
 def test_a_split_outside_the_rollout_is_refused():

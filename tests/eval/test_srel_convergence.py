@@ -38,6 +38,13 @@ def test_overlapping_intervals_are_no_gap_and_a_lower_oracle_is_oracle_below():
     assert lower["status"] == ORACLE_BELOW and lower["s_rel"] is None
 
 
+def test_an_oracle_equal_to_no_adaptation_is_no_gap_not_a_division_by_zero():
+    tie = srel_point(row(80.0), oracle=row(100.0), no_adaptation=row(100.0))  # e.g. band=null
+    assert tie["status"] == NO_GAP and tie["s_rel"] is None
+    exact = srel_point(row(80.0, 0.0), oracle=row(100.0, 0.0), no_adaptation=row(100.0, 0.0))
+    assert exact["status"] == NO_GAP and exact["s_rel"] is None
+
+
 def test_means_are_capped_at_one_per_point_and_uncapped():
     points = [{"s_rel": 1.5}, {"s_rel": 0.5}, {"s_rel": None}]
     m = srel_means(points)
@@ -110,3 +117,12 @@ def test_mean_traces_of_different_lengths_or_a_change_at_the_end_are_refused():
         mean_trace_settling([0.0, 1.0, 1.0], [0.0, 1.0, 1.0, 1.0], DT)
     with pytest.raises(ValueError, match="the truth changes at its last steps"):
         mean_trace_settling([0.0, 0.0, 1.0], [0.0, 0.0, 1.0], DT)
+
+
+def test_the_mean_trace_leaves_out_the_steps_after_an_envs_episode_ended():
+    from embodyrl.eval.paper.run import _episode_mean
+
+    x = torch.tensor([[1.0, 1.0, 1.0], [3.0, 99.0, 99.0]])  # env 1's episode ends after step 0
+    assert _episode_mean(x, torch.tensor([3, 1])) == [2.0, 1.0, 1.0]
+    gone = _episode_mean(x, torch.tensor([1, 1]))
+    assert gone[0] == 2.0 and all(math.isnan(v) for v in gone[1:])  # none left: a gap

@@ -163,9 +163,17 @@ def _convergence(kept, cond: Condition, index: int, end: torch.Tensor, dt: float
         "quantity": quantity,
         "dt": dt,
         **summarize_convergence(times),
-        "estimate_mean": est.mean(0).tolist(),
-        "truth_mean": true.mean(0).tolist(),
+        "estimate_mean": _episode_mean(est, end),
+        "truth_mean": _episode_mean(true, end),
     }
+
+
+def _episode_mean(x: torch.Tensor, end: torch.Tensor) -> list[float]:
+    """Per step, the mean over the envs still in their first episode (``end`` [N]: the first
+    step not in it; a fallen env's later steps are the reset episode's); NaN where none is."""
+    alive = torch.arange(x.shape[1]) < end.unsqueeze(1)
+    mean = (x * alive).sum(0) / alive.sum(0)  # 0 / 0: NaN, a gap in the plot
+    return mean.tolist()
 
 
 def run_pair(setup: Setup, cond: Condition, model: str) -> dict[str, Any]:
