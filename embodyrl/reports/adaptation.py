@@ -181,8 +181,11 @@ def _targets(label: str, conditions: Mapping[str, Mapping[str, Any]]) -> dict[st
     uncapped = sum(shares) / len(hard) if hard else None
     survival = {}
     for cond in SURVIVAL_CONDITIONS:
-        value = conditions[cond]["rows"][label]["survival"] if cond in conditions else None
-        survival[cond] = {"value": value, "passed": value is not None and value >= SURVIVAL_TARGET}
+        row = conditions[cond]["rows"][label] if cond in conditions else {}
+        value = row.get("survival")
+        survival[cond] = {"value": value, "passed": value is not None and value >= SURVIVAL_TARGET,
+                          **{k: row[k] for k in ("survival_ci_low", "survival_ci_high", "trials")
+                             if k in row}}  # fmt: skip
     violations = [
         {
             "condition": c,

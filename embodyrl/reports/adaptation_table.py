@@ -33,6 +33,11 @@ def _verdict(passed: bool) -> str:
     return "PASS" if passed else "**FAIL**"
 
 
+def _rate(v: Mapping[str, Any]) -> dict[str, Any]:
+    """A survival target's entry as :func:`survival_cell` reads it."""
+    return {**v, "survival": v["value"]}
+
+
 def _target_lines(label: str, t: Mapping[str, Any]) -> list[str]:
     mean = t["mean_share_closed"]
     if mean["value"] is None:
@@ -43,7 +48,7 @@ def _target_lines(label: str, t: Mapping[str, Any]) -> list[str]:
             f"uncapped, over {', '.join(mean['conditions'])}"
         )
     survival = ", ".join(
-        f"{c} {'not evaluated' if v['value'] is None else format(v['value'], '.2f')}"
+        f"{c} not evaluated" if v["value"] is None else f"{c} {survival_cell(_rate(v))}"
         for c, v in t["survival"]["conditions"].items()
     )
     below = t["never_below_no_adaptation"]

@@ -15,13 +15,22 @@ from pathlib import Path
 from typing import Any
 
 from embodyrl.eval.convergence import mean_trace_settling
+from embodyrl.eval.metrics import wilson_interval
 from embodyrl.eval.paired import BELOW, paired_against
 from embodyrl.eval.paper.config import LABELS
-from embodyrl.reports.tables import markdown_table, number
+from embodyrl.reports.tables import markdown_table, number, survival_cell
 
 EXPERIMENTS = ("hardware", "abrupt", "sweeps", "gaits")
 #: The paper's convergence claim and the targets this project set from it (median, p90).
 SETTLE_TARGETS_S = (0.4, 1.0)
+
+
+def _rate_cell(rate: float, trials: int | None) -> str:
+    """``0.95 [0.87, 0.98] (n=64)``: a share of trials with its Wilson interval."""
+    if not trials:
+        return _num(rate)
+    low, high = wilson_interval(round(rate * trials), trials)
+    return f"{rate:.2f} [{low:.2f}, {high:.2f}] (n={trials})"
 
 
 def _num(v: Any, fmt: str = ".2f") -> str:
@@ -105,7 +114,8 @@ def abrupt_lines(tables: Mapping[str, Any], paper: Mapping[str, Any]) -> list[st
                 if conv
                 else "-"
             )
-            rows.append([cond, LABELS[m], _num(r["alive_at_change"]), _num(after["survival"]),
+            alive = _rate_cell(r["alive_at_change"], after.get("trials"))
+            rows.append([cond, LABELS[m], alive, survival_cell(after),
                          _ret(after), conv.get("quantity", "-"), settle, mean,
                          _settling_verdict(conv)])  # fmt: skip
     med, p90 = SETTLE_TARGETS_S

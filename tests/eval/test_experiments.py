@@ -44,6 +44,7 @@ def test_hardware_smoke_writes_the_table_and_resumes_without_rerunning(tmp_path)
     assert [p.name for p in paths] == ["results.json", "table.csv", "hardware.png"]
     table_md = (tmp_path / "hardware.md").read_text()
     assert "| payload_5kg | Explicit | " in table_md and "Success (norm.)" in table_md
+    assert "(n=2))" in table_md  # a rate with its interval and trial count
     rows = results["payload_5kg"]
     assert rows["implicit"]["status"] == "not trained"
     assert rows["explicit"]["trials"] == 2 and "trunk_mass_abs_error_kg" in rows["explicit"]

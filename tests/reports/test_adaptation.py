@@ -26,6 +26,11 @@ from embodyrl.reports.results_doc import artifact_sections
 ROOT = Path(__file__).resolve().parents[2]
 
 
+def verdict(target: dict) -> dict:
+    """A survival target's value and verdict (without its interval)."""
+    return {k: target[k] for k in ("value", "passed")}
+
+
 def row(ret: float, survival: float = 1.0, half: float = 2.0) -> dict:
     return {
         "trials": 100,
@@ -138,10 +143,20 @@ def test_targets_verdicts():
     assert explicit["mean_share_closed"]["passed"]  # 0.825 >= 0.8
     assert explicit["survival"]["passed"]  # 1.0 and 0.9
     assert explicit["never_below_no_adaptation"] == {"violations": [], "passed": True}
+    # each survival verdict carries the rate's interval and trial count for the report
+    assert {"survival_ci_low", "survival_ci_high", "trials"} <= set(
+        explicit["survival"]["conditions"]["fr_leg_0.3"]
+    )
     assert latent["mean_share_closed"]["value"] == pytest.approx((0.5 - 0.15) / 2)
     assert not latent["mean_share_closed"]["passed"]
-    assert latent["survival"]["conditions"]["fr_leg_0.3"] == {"value": 0.85, "passed": True}
-    assert latent["survival"]["conditions"]["payload_5kg"] == {"value": 0.7, "passed": False}
+    assert verdict(latent["survival"]["conditions"]["fr_leg_0.3"]) == {
+        "value": 0.85,
+        "passed": True,
+    }
+    assert verdict(latent["survival"]["conditions"]["payload_5kg"]) == {
+        "value": 0.7,
+        "passed": False,
+    }
     assert not latent["survival"]["passed"]
     violations = latent["never_below_no_adaptation"]["violations"]
     assert [v["condition"] for v in violations] == ["payload_5kg"]  # not fl_locked (within)
@@ -264,7 +279,10 @@ def test_each_target_passes_at_its_threshold():
     rows["payload_5kg"]["adaptive"] = row(36.0, survival=0.8)  # CI high 38 = NA's CI low 38
     targets = combine(base, ad)["targets"]["explicit"]
     assert targets["mean_share_closed"]["value"] == 0.8 and targets["mean_share_closed"]["passed"]
-    assert targets["survival"]["conditions"]["payload_5kg"] == {"value": 0.8, "passed": True}
+    assert verdict(targets["survival"]["conditions"]["payload_5kg"]) == {
+        "value": 0.8,
+        "passed": True,
+    }
     assert targets["survival"]["passed"]
     assert targets["never_below_no_adaptation"] == {"violations": [], "passed": True}
 
@@ -276,7 +294,7 @@ def test_a_survival_condition_not_evaluated_fails_its_target():
     data = combine(base, ad)
     survival = data["targets"]["explicit"]["survival"]
     assert survival["conditions"]["payload_5kg"] == {"value": None, "passed": False}
-    assert survival["conditions"]["fr_leg_0.3"] == {"value": 1.0, "passed": True}
+    assert verdict(survival["conditions"]["fr_leg_0.3"]) == {"value": 1.0, "passed": True}
     assert not survival["passed"]
     assert "payload_5kg not evaluated" in "\n".join(adaptation_lines(data))
 

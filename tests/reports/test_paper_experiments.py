@@ -59,7 +59,8 @@ def test_abrupt_settling_against_the_targets(tmp_path):
             **traces}  # fmt: skip
     slow = {**conv, "median_s": 0.3, "p90_s": math.inf, "never_settled": 1,
             "estimate_mean": [0.0] * 8}  # fmt: skip
-    after = {"survival": 0.75, **{k: v for k, v in row(7.0).items() if k.startswith("return")}}
+    after = {"survival": 0.75, "survival_ci_low": 0.3, "survival_ci_high": 0.95, "trials": 4,
+             **{k: v for k, v in row(7.0).items() if k.startswith("return")}}  # fmt: skip
     results = {
         "payload": {
             "explicit": row(9.0, alive_at_change=1.0, after_change=after, convergence=conv)
@@ -68,8 +69,9 @@ def test_abrupt_settling_against_the_targets(tmp_path):
     }
     write(tmp_path, "abrupt", {"results": results, "protocol": {}})
     text = "\n".join(paper_experiment_lines(tmp_path))
-    cells = (
-        "| 1.00 | 0.75 | 7.0 [6.0, 8.0] | trunk_mass | 0.30 / 0.80 (0 of 4 never) | 0.20 | met |"
+    cells = (  # alive at change: 4 of 4, with its Wilson interval
+        "| 1.00 [0.51, 1.00] (n=4) | 0.75 [0.30, 0.95] (n=4) | 7.0 [6.0, 8.0] | trunk_mass "
+        "| 0.30 / 0.80 (0 of 4 never) | 0.20 | met |"
     )
     assert f"| payload | Explicit {cells}" in text
     assert "0.30 / never (1 of 4 never) | never | **missed** |" in text
