@@ -23,7 +23,6 @@ from embodyrl.eval.paper.resume import TRIALS, trial_config
 from embodyrl.eval.paper.run import sweep_point
 from embodyrl.eval.plots import figure_grid, save_figure
 from embodyrl.eval.srel import srel_means, srel_point
-from embodyrl.reports.tables import survival_cell
 from embodyrl.robots.go2 import LEG_NAMES
 
 COLUMNS = (
@@ -66,6 +65,12 @@ def hardware_normalised(results: Mapping[str, Mapping[str, Any]]) -> dict[str, d
     return out
 
 
+def _success(r: Mapping[str, Any]) -> str:
+    """``1.00 [0.96, 1.00] (n=100)``: the success rate, its 95 % interval and trial count."""
+    return (f"{r['survival']:.2f} [{r['survival_ci_low']:.2f}, {r['survival_ci_high']:.2f}] "
+            f"(n={r['trials']})")  # fmt: skip
+
+
 def hardware_markdown(results: Mapping[str, Mapping[str, Any]]) -> str:
     """The paper's hardware table layout: normalised values, raw ones in brackets (success
     with its 95 % interval and trial count)."""
@@ -79,7 +84,7 @@ def hardware_markdown(results: Mapping[str, Mapping[str, Any]]) -> str:
         for m, n in by_model.items():
             r = results[cond][m]
             cells = [
-                f"{n['survival']:.3f} ({survival_cell(r)})",
+                f"{n['survival']:.3f} ({_success(r)})",
                 f"{n['time_alive_s']:.3f} ({r['time_alive_s']:.1f} s)",
                 f"{n['distance_m']:.3f} ({r['distance_m']:.2f} m)",
                 f"{n['heading']:.3f} ({math.degrees(r['heading_deviation_rad']):.1f} deg)",
