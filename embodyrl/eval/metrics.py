@@ -149,6 +149,11 @@ def wilson_interval(successes: int, trials: int, z: float = Z95) -> tuple[float,
     return max(0.0, center - half), min(1.0, center + half)
 
 
+def rate_text(rate: float, low: float, high: float, trials: int) -> str:
+    """``0.93 [0.86, 0.97] (n=100)``: a rate with its 95 % interval and trial count."""
+    return f"{rate:.2f} [{low:.2f}, {high:.2f}] (n={trials})"
+
+
 def mean_interval(values: torch.Tensor, z: float = Z95) -> tuple[float, float, float]:
     """(mean, low, high): the normal-approximation 95 % interval of the mean."""
     v = values.double()

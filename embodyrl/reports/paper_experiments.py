@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from embodyrl.eval.convergence import mean_trace_settling
-from embodyrl.eval.metrics import wilson_interval
+from embodyrl.eval.metrics import rate_text, wilson_interval
 from embodyrl.eval.paired import BELOW, paired_against
 from embodyrl.eval.paper.config import LABELS
 from embodyrl.reports.tables import markdown_table, number, survival_cell
@@ -29,8 +29,7 @@ def _rate_cell(rate: float, trials: int | None) -> str:
     """``0.95 [0.87, 0.98] (n=64)``: a share of trials with its Wilson interval."""
     if not trials:
         return _num(rate)
-    low, high = wilson_interval(round(rate * trials), trials)
-    return f"{rate:.2f} [{low:.2f}, {high:.2f}] (n={trials})"
+    return rate_text(rate, *wilson_interval(round(rate * trials), trials), trials)
 
 
 def _num(v: Any, fmt: str = ".2f") -> str:

@@ -13,6 +13,7 @@ from typing import Any
 
 from embodyrl.eval.descriptions import ADAPTABLE, ADAPTIVE, IMPLICIT, LABELS, NOMINAL, TRUE
 from embodyrl.eval.estimates import COLUMNS as ESTIMATED_COLUMNS
+from embodyrl.eval.metrics import rate_text
 
 Results = Mapping[str, Mapping[str, Mapping[str, Any]]]
 
@@ -47,10 +48,7 @@ def survival_cell(s: Mapping[str, Any]) -> str:
         return "-"
     if "survival_ci_low" not in s:
         return number(s["survival"])
-    return (
-        f"{s['survival']:.2f} [{s['survival_ci_low']:.2f}, {s['survival_ci_high']:.2f}] "
-        f"(n={s['trials']})"
-    )
+    return rate_text(s["survival"], s["survival_ci_low"], s["survival_ci_high"], s["trials"])
 
 
 def _distance_cell(s: Mapping[str, Any]) -> str:

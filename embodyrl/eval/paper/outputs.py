@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from embodyrl.eval.metrics import rate_text
 from embodyrl.eval.paper.config import LABELS, ExperimentConfig
 from embodyrl.eval.paper.resume import TRIALS, trial_config
 from embodyrl.eval.paper.run import sweep_point
@@ -67,8 +68,7 @@ def hardware_normalised(results: Mapping[str, Mapping[str, Any]]) -> dict[str, d
 
 def _success(r: Mapping[str, Any]) -> str:
     """``1.00 [0.96, 1.00] (n=100)``: the success rate, its 95 % interval and trial count."""
-    return (f"{r['survival']:.2f} [{r['survival_ci_low']:.2f}, {r['survival_ci_high']:.2f}] "
-            f"(n={r['trials']})")  # fmt: skip
+    return rate_text(r["survival"], r["survival_ci_low"], r["survival_ci_high"], r["trials"])
 
 
 def hardware_markdown(results: Mapping[str, Mapping[str, Any]]) -> str:
